@@ -1,0 +1,49 @@
+"""Continuous-discrete extended Kalman filter (CDEKF).
+
+Between samples the mean follows ``dx/dt = f(x, u)`` and the covariance the
+Riccati equation ``dP/dt = F P + P F' + G Q G'``. With the gyro sample held
+over a substep both have closed-form solutions (``model.held_rate_transition``
+and ``AttitudeModel.discrete_noise``), so each substep is
+
+.. math::  x^+ = \\phi_{dt}(x), \\qquad P^+ = \\Phi P \\Phi^T + Q_d
+
+which is the exact solution of the two differential equations, not an
+approximation of them. The update is the EKF update with ``H = dh/dx`` in
+Joseph form (Bucy & Joseph; Bar-Shalom et al. 2001, eq. 5.2.3-18), which keeps
+``P`` symmetric positive definite under round-off and a suboptimal gain.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .base import GaussianFilter, substeps, symmetrize
+from .innovation import Innovation
+from .model import held_rate_transition
+from .rotations import so3_exp
+
+
+class CDEKF(GaussianFilter):
+    """CDEKF on the state ``[phi, theta, psi, beta]`` of ``PROBLEM.md``."""
+
+    def predict(self, u: np.ndarray, dt: float, rotation: np.ndarray | None = None) -> None:
+        count, step = substeps(dt, self.max_substep)
+        E0 = None if rotation is None else so3_exp(rotation)
+        x, P = self.x, self.P
+        for _ in range(count):
+            x, Phi, A_end = held_rate_transition(x, u, step, E0)
+            P = Phi @ P @ Phi.T + self.model.discrete_noise(A_end, step)
+            E0 = None
+        self.x, self.P = x, symmetrize(P)
+
+    def innovation(self, y: np.ndarray, rows: np.ndarray) -> Innovation:
+        y_hat, H = self.model.h_and_H(self.x)
+        H = H[rows]
+        R = self.model.R_rows(rows)
+        Pxy = self.P @ H.T
+        return Innovation(rows=rows, y=y[rows], y_hat=y_hat[rows], S=H @ Pxy + R, Pxy=Pxy, R=R, H=H)
+
+    def _posterior_covariance(self, K: np.ndarray, innovation: Innovation) -> np.ndarray:
+        """Joseph form ``(I - K H) P (I - K H)' + K R K'``."""
+        I_KH = np.eye(6) - K @ innovation.H
+        return I_KH @ self.P @ I_KH.T + K @ innovation.R @ K.T

@@ -1,0 +1,253 @@
+"""The online estimator: one filter driven by the timing rule of ``INTERFACE.md``.
+
+``Estimator.step(gyro, acc, mag, dt)`` is exactly what the FMU's ``doStep(t, dt)``
+does with the samples at ``t``:
+
+1. the accelerometer and magnetometer samples at ``t`` update the estimate
+   (or align it, the first time, when ``init_from_data`` is set);
+2. the estimate is propagated to ``t + dt`` with the gyro sample at ``t`` held,
+   after correcting the previous step's rotation from its held gyro sample to
+   the gyro interpolated linearly between that sample and this one: the body
+   rotation ``-(u_k - u_{k-1}) dt_{k-1} / 2``. This removes the half-step lag
+   of a zero-order hold (about 0.3 deg at 60 deg/s and 100 Hz) at no extra
+   propagation cost; the correction lands one update late, which changes the
+   update by a fraction ``K H`` of a rotation of order ``dot(omega) dt^2``.
+
+The returned ``Output`` is therefore the estimate at ``t + dt`` given the
+samples up to ``t``. Unusable samples are skipped and flagged in ``status``;
+nothing non-finite ever reaches the filter.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .alignment import reference_from_data, triad
+from .base import AttitudeFilter
+from .ekf import CDEKF
+from .enkf import CDEnKF
+from .innovation import ACC_ROWS, MAG_ROWS
+from .model import AttitudeModel
+from .params import EstimatorParams
+from .status import Status
+from .ukf import CDUKF
+
+STATE_NAMES = ("phi", "theta", "psi", "bias_x", "bias_y", "bias_z")
+OUTPUT_NAMES = STATE_NAMES + tuple(f"std_{name}" for name in STATE_NAMES) + ("nis", "status")
+
+#: Distance from theta = +-90 deg (rad) below which ``Status.NEAR_SINGULARITY`` is set.
+SINGULARITY_MARGIN = math.radians(5.0)
+
+
+@dataclass(frozen=True)
+class Output:
+    """One estimate, as the FMU reports it.
+
+    Attributes
+    ----------
+    x : ``[phi, theta, psi]`` (rad, canonical ranges) and ``[bias_x, bias_y, bias_z]`` (rad/s).
+    P : covariance of ``x`` (6 x 6).
+    nis : normalised innovation squared of this step's update (0 when none).
+    status : ``Status`` bits of this step.
+    """
+
+    x: np.ndarray
+    P: np.ndarray
+    nis: float
+    status: int
+
+    @property
+    def std(self) -> np.ndarray:
+        """One-sigma of each entry of ``x``."""
+        return np.sqrt(np.diag(self.P))
+
+    def as_dict(self) -> dict[str, float | int]:
+        """The FMU output variables by name."""
+        values = [*map(float, self.x), *map(float, self.std), float(self.nis), int(self.status)]
+        return dict(zip(OUTPUT_NAMES, values, strict=True))
+
+
+def make_filter(params: EstimatorParams, model: AttitudeModel) -> AttitudeFilter:
+    """The filter named by ``params.filter``, configured from ``params``."""
+    if params.filter == "ekf":
+        return CDEKF(model, params.max_substep)
+    if params.filter == "ukf":
+        return CDUKF(
+            model, params.max_substep,
+            alpha=params.ukf_alpha, beta=params.ukf_beta, kappa=params.ukf_kappa,
+        )
+    return CDEnKF(model, params.max_substep, ensemble_size=params.ensemble_size, seed=params.seed)
+
+
+def _usable(sample: np.ndarray, valid: bool, rejected: Status) -> tuple[bool, Status]:
+    """Whether a vector sample can be used, and the status bit that explains why not."""
+    if not valid:
+        return False, Status(0)
+    if not np.all(np.isfinite(sample)):
+        return False, Status.INPUT_NOT_FINITE
+    if not np.any(sample):
+        return False, rejected
+    return True, Status(0)
+
+
+class Estimator:
+    """Attitude and gyro-bias estimator following the FMU timing contract.
+
+    Parameters
+    ----------
+    params : validated ``EstimatorParams``.
+    """
+
+    def __init__(self, params: EstimatorParams) -> None:
+        self.params = params
+        self.reset()
+
+    def reset(self) -> None:
+        """Return to the state right after construction."""
+        p = self.params
+        model = AttitudeModel(
+            gyro_noise_density=p.gyro_noise_density,
+            gyro_bias_drift=p.gyro_bias_drift,
+            acc_noise_std=p.acc_noise_std,
+            mag_noise_std=p.mag_noise_std,
+            g=p.g,
+            mag_ref=p.mag_ref,
+        )
+        self.filter = make_filter(p, model)
+        self.filter.reset(self._initial_state(p.attitude0), self._initial_covariance())
+        self._needs_alignment = p.init_from_data
+        self._needs_reference = p.mag_ref_from_data
+        self._u_prev: np.ndarray | None = None
+        self._dt_prev = 0.0
+        self.output = self._output(0.0, Status(0))
+
+    def _initial_state(self, attitude: np.ndarray) -> np.ndarray:
+        return np.concatenate([np.asarray(attitude, dtype=float), self.params.bias0])
+
+    def _initial_covariance(self) -> np.ndarray:
+        p = self.params
+        return np.diag([p.std_att0**2] * 3 + [p.std_bias0**2] * 3)
+
+    def initialize(
+        self, acc: np.ndarray, mag: np.ndarray, acc_valid: bool = True, mag_valid: bool = True
+    ) -> Output:
+        """Use the samples at the start time (FMU ``exitInitializationMode``).
+
+        Aligns from them when ``init_from_data`` (or takes the field reference
+        when ``mag_ref_from_data``) and they are usable; otherwise that waits for
+        the first usable pair in ``step``. Returns the estimate at the start time.
+        """
+        acc, mag = np.asarray(acc, dtype=float), np.asarray(mag, dtype=float)
+        acc_ok, status = _usable(acc, acc_valid, Status(0))
+        mag_ok, mag_status = _usable(mag, mag_valid, Status(0))
+        if acc_ok and mag_ok:
+            status = self._align(acc, mag)
+        self.output = self._output(0.0, status | mag_status)
+        return self.output
+
+    def _align(self, acc: np.ndarray, mag: np.ndarray) -> Status:
+        """Take the field reference and/or the attitude from one usable sample pair."""
+        if self._needs_reference:
+            self.filter.model = self.filter.model.with_reference(reference_from_data(acc, mag))
+            self._needs_reference = False
+        if not self._needs_alignment:
+            return Status(0)
+        self._needs_alignment = False
+        attitude = triad(acc, mag, self.filter.model.n)
+        self.filter.reset(self._initial_state(attitude), self._initial_covariance())
+        return Status.REINITIALIZED
+
+    def step(
+        self,
+        gyro: np.ndarray,
+        acc: np.ndarray,
+        mag: np.ndarray,
+        dt: float,
+        acc_valid: bool = True,
+        mag_valid: bool = True,
+    ) -> Output:
+        """Process the samples at ``t`` and return the estimate at ``t + dt``.
+
+        Parameters
+        ----------
+        gyro : rad/s, body axes.
+        acc : m/s^2 (specific force), body axes.
+        mag : magnetometer unit (uT), body axes.
+        dt : s, time to the next communication point (> 0).
+        acc_valid, mag_valid : false skips that sensor's update.
+        """
+        if not (math.isfinite(dt) and dt > 0):
+            raise ValueError(f"dt must be a finite number > 0, got {dt!r}")
+        gyro, acc, mag = (np.asarray(v, dtype=float) for v in (gyro, acc, mag))
+        status = Status(0)
+
+        if np.all(np.isfinite(gyro)):
+            u = gyro
+        else:
+            status |= Status.INPUT_NOT_FINITE
+            u = self._u_prev if self._u_prev is not None else self.filter.mean[3:].copy()
+
+        acc_ok, acc_status = _usable(acc, acc_valid, Status.ACC_REJECTED)
+        mag_ok, mag_status = _usable(mag, mag_valid, Status.MAG_REJECTED)
+        status |= acc_status | mag_status
+        nis = 0.0
+        if (self._needs_alignment or self._needs_reference) and acc_ok and mag_ok:
+            status |= self._align(acc, mag)
+        rotation = None
+        if not status & Status.REINITIALIZED:
+            if mag_ok and self._needs_reference:
+                mag_ok, status = False, status | Status.MAG_REJECTED
+            nis = self._update(acc, mag, acc_ok, mag_ok)
+            if self._u_prev is not None:
+                rotation = -(u - self._u_prev) * (self._dt_prev / 2.0)
+
+        self.filter.predict(u, dt, rotation)
+        self._u_prev, self._dt_prev = u, dt
+        self.output = self._output(nis, status)
+        return self.output
+
+    def _update(self, acc: np.ndarray, mag: np.ndarray, acc_ok: bool, mag_ok: bool) -> float:
+        rows = np.concatenate([ACC_ROWS if acc_ok else [], MAG_ROWS if mag_ok else []]).astype(int)
+        if len(rows) == 0:
+            return 0.0
+        innovation = self.filter.innovation(self.filter.model.measurement(acc, mag), rows)
+        self.filter.correct(innovation)
+        return innovation.nis
+
+    def _output(self, nis: float, status: Status) -> Output:
+        x = self.filter.mean.copy()
+        if math.pi / 2 - abs(x[1]) < SINGULARITY_MARGIN:
+            status |= Status.NEAR_SINGULARITY
+        return Output(x=x, P=self.filter.covariance.copy(), nis=nis, status=int(status))
+
+    def get_state(self) -> dict[str, Any]:
+        """Everything the estimator remembers (JSON-serialisable)."""
+        return {
+            "filter": self.filter.get_state(),
+            "mag_ref": list(self.filter.model.mag_ref),
+            "needs_alignment": self._needs_alignment,
+            "needs_reference": self._needs_reference,
+            "u_prev": None if self._u_prev is None else self._u_prev.tolist(),
+            "dt_prev": self._dt_prev,
+            "output": {
+                "x": self.output.x.tolist(), "P": self.output.P.tolist(),
+                "nis": self.output.nis, "status": self.output.status,
+            },
+        }
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        """Restore what ``get_state`` returned."""
+        self.filter.model = self.filter.model.with_reference(state["mag_ref"])
+        self.filter.set_state(state["filter"])
+        self._needs_alignment = state["needs_alignment"]
+        self._needs_reference = state["needs_reference"]
+        self._u_prev = None if state["u_prev"] is None else np.array(state["u_prev"])
+        self._dt_prev = state["dt_prev"]
+        out = state["output"]
+        self.output = Output(
+            x=np.array(out["x"]), P=np.array(out["P"]), nis=out["nis"], status=out["status"]
+        )

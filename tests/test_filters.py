@@ -1,0 +1,211 @@
+"""Filter properties on synthetic data from the tests' own truth generator."""
+
+import json
+
+import numpy as np
+import pytest
+import scipy.linalg
+from truth import generate
+
+from estimator import FILTERS, Estimator, EstimatorParams, run_batch
+from estimator.metrics import attitude_error_angle, chi2_mean_bounds, nees, state_error
+from estimator.model import A, B, D, H
+from estimator.rotations import wrap_angle
+
+P0_ATT, P0_BIAS = np.radians(5.0), 0.01
+
+
+def params_near(truth_state, rng, filter_name, **changes):
+    """Parameters whose initial estimate is drawn from N(truth, P0), as a consistency test needs."""
+    x0 = truth_state + np.array([P0_ATT] * 3 + [P0_BIAS] * 3) * rng.standard_normal(6)
+    return EstimatorParams(
+        filter=filter_name, init_from_data=False, attitude0=tuple(wrap_angle(x0[:3])),
+        bias0=tuple(x0[3:]), std_att0=P0_ATT, std_bias0=P0_BIAS, **changes,
+    )
+
+
+@pytest.mark.parametrize("filter_name", FILTERS)
+def test_converges_from_20_deg_error_and_wrong_bias(filter_name):
+    truth = generate(7, duration=40.0)
+    params = EstimatorParams(
+        filter=filter_name, init_from_data=False,
+        attitude0=tuple(wrap_angle(truth.euler[0] + np.radians(20.0))), bias0=(0.0, 0.0, 0.0),
+        std_att0=np.radians(20.0), std_bias0=0.05,
+    )
+    result = run_batch(params, truth.time, truth.gyro, truth.acc, truth.mag)
+    settled = truth.time > 10.0
+    angle = np.degrees(attitude_error_angle(result.x, truth.euler))
+    assert angle[0] > 25.0  # it really started 20 deg off in every angle
+    assert np.sqrt(np.mean(angle[settled] ** 2)) < 0.15
+    bias_error = np.degrees(np.abs(result.x[:, 3:] - truth.bias))
+    assert bias_error[truth.time > 20.0].max() < 0.02  # deg/s, from an initial 1.7 deg/s
+
+
+MC_RUNS, MC_DURATION, MC_SETTLE = 20, 15.0, 5.0
+# The CDEnKF's 100 members estimate P from samples; its NEES runs about 10-20%
+# above the chi-square band on this problem (docs: NEES of the ensemble filter).
+NEES_UPPER_FACTOR = {"ekf": 1.0, "ukf": 1.0, "enkf": 1.25}
+
+
+def monte_carlo_nees(filter_name, runs=MC_RUNS, **changes):
+    """Time average (after MC_SETTLE) of the NEES averaged over ``runs`` seeded runs."""
+    values = []
+    for seed in range(runs):
+        truth = generate(seed, duration=MC_DURATION)
+        params = params_near(truth.state[0], np.random.default_rng(1000 + seed), filter_name,
+                             **changes)
+        result = run_batch(params, truth.time, truth.gyro, truth.acc, truth.mag,
+                           keep_covariance=True)
+        values.append(nees(state_error(result.x, truth.state), result.P))
+    mean_over_runs = np.mean(values, axis=0)
+    return mean_over_runs[truth.time > MC_SETTLE].mean()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("filter_name", FILTERS)
+def test_nees_lies_in_the_chi_square_band(filter_name):
+    lo, hi = chi2_mean_bounds(6, MC_RUNS)
+    value = monte_carlo_nees(filter_name)
+    assert lo < value < hi * NEES_UPPER_FACTOR[filter_name], (value, lo, hi)
+
+
+@pytest.mark.slow
+def test_nees_detects_an_overconfident_filter():
+    """The same test fails when the filter believes its gyro is 10 times better than it is."""
+    _, hi = chi2_mean_bounds(6, MC_RUNS)
+    value = monte_carlo_nees("ekf", runs=5, gyro_noise_density=1e-5, acc_noise_std=0.005)
+    assert value > 3 * hi
+
+
+def test_ekf_steady_state_covariance_solves_the_discrete_riccati_equation():
+    alpha = np.array([0.1, -0.2, 0.7])
+    params = EstimatorParams(filter="ekf", init_from_data=False, attitude0=tuple(alpha),
+                             std_att0=0.05, std_bias0=0.01)
+    est = Estimator(params)
+    y = est.filter.model.h(np.concatenate([alpha, np.zeros(3)]))
+    acc, mag = y[:3] * params.g, y[3:] * est.filter.model.m_norm
+    dt = 0.05
+    est.initialize(acc, mag)
+    for _ in range(int(300 / dt)):
+        out = est.step(np.zeros(3), acc, mag, dt)
+    # Independent: the linearised discrete model at hover and scipy's DARE (a-priori P).
+    Phi = np.eye(6)
+    Phi[:3, 3:] = -dt * A(alpha)
+    q, qd = params.gyro_noise_density**2, params.gyro_bias_drift**2
+    Aa = A(alpha)
+    Qd = np.block([[(q * dt + qd * dt**3 / 3) * Aa @ Aa.T, -qd * dt**2 / 2 * Aa],
+                   [-qd * dt**2 / 2 * Aa.T, qd * dt * np.eye(3)]])
+    Hm = H(np.concatenate([alpha, np.zeros(3)]), est.filter.model.n)
+    P_dare = scipy.linalg.solve_discrete_are(Phi.T, Hm.T, Qd, est.filter.model.R)
+    np.testing.assert_allclose(out.P, P_dare, rtol=1e-6, atol=1e-14)
+
+
+def test_all_filters_agree_at_hover():
+    """On a nearly linear problem the UKF matches the EKF, the EnKF within sampling error."""
+    truth = generate(2, duration=20.0, rate=lambda t: np.zeros(np.shape(t) + (3,)))
+    results = {}
+    for name in FILTERS:
+        params = params_near(truth.state[0], np.random.default_rng(5), name, ensemble_size=400)
+        results[name] = run_batch(params, truth.time, truth.gyro, truth.acc, truth.mag)
+    ekf, ukf, enkf = results["ekf"], results["ukf"], results["enkf"]
+    np.testing.assert_allclose(ukf.std[-1], ekf.std[-1], rtol=1e-3)
+    assert np.all(np.abs(ukf.x[-1] - ekf.x[-1]) < 0.01 * ekf.std[-1])
+    np.testing.assert_allclose(enkf.std[-1], ekf.std[-1], rtol=0.2)
+    assert np.all(np.abs(enkf.x[-1] - ekf.x[-1]) < 0.5 * ekf.std[-1])
+
+
+@pytest.mark.parametrize("filter_name", FILTERS)
+def test_same_seed_same_result_bit_for_bit(filter_name):
+    truth = generate(4, duration=3.0)
+    a = run_batch(EstimatorParams(filter=filter_name, seed=3), truth.time, truth.gyro,
+                  truth.acc, truth.mag)
+    b = run_batch(EstimatorParams(filter=filter_name, seed=3), truth.time, truth.gyro,
+                  truth.acc, truth.mag)
+    assert np.array_equal(a.x, b.x) and np.array_equal(a.std, b.std)
+    if filter_name == "enkf":
+        c = run_batch(EstimatorParams(filter=filter_name, seed=4), truth.time, truth.gyro,
+                      truth.acc, truth.mag)
+        assert not np.array_equal(a.x, c.x)
+
+
+@pytest.mark.parametrize("filter_name", FILTERS)
+def test_state_round_trip_continues_bit_for_bit(filter_name):
+    truth = generate(5, duration=2.0)
+    params = EstimatorParams(filter=filter_name)
+    one, two = Estimator(params), Estimator(params)
+    for est in (one, two):
+        est.initialize(truth.acc[0], truth.mag[0])
+    n = len(truth.time) - 1
+    for k in range(n // 2):
+        one.step(truth.gyro[k], truth.acc[k], truth.mag[k], 0.01)
+        two.step(truth.gyro[k], truth.acc[k], truth.mag[k], 0.01)
+    resumed = Estimator(params)
+    resumed.set_state(json.loads(json.dumps(two.get_state())))
+    for k in range(n // 2, n):
+        a = one.step(truth.gyro[k], truth.acc[k], truth.mag[k], 0.01)
+        b = resumed.step(truth.gyro[k], truth.acc[k], truth.mag[k], 0.01)
+    assert np.array_equal(a.x, b.x) and np.array_equal(a.P, b.P)
+
+
+@pytest.mark.parametrize("filter_name", FILTERS)
+def test_heading_is_unobservable_without_the_magnetometer(filter_name):
+    truth = generate(6, duration=20.0, rate=lambda t: np.zeros(np.shape(t) + (3,)))
+    result = run_batch(EstimatorParams(filter=filter_name), truth.time, truth.gyro, truth.acc,
+                       truth.mag, mag_valid=np.arange(len(truth.time)) < 100, keep_covariance=True)
+    # Attitude covariance as rotation-error covariance in ground axes: D' B P_aa B' D.
+    T = np.swapaxes(D(result.x[:, :3]), -1, -2) @ B(result.x[:, :3])
+    ground = T @ result.P[:, :3, :3] @ np.swapaxes(T, -1, -2)
+    sigma_tilt = np.sqrt(np.maximum(ground[:, 0, 0], ground[:, 1, 1]))
+    sigma_heading = np.sqrt(ground[:, 2, 2])
+    late = truth.time > 15.0
+    # Tilt stays locked to gravity; the rotation about the vertical drifts with the gyro
+    # and its unobservable bias (at hover the vertical bias is unobservable too).
+    assert np.degrees(sigma_tilt[late]).max() < 0.2
+    assert sigma_heading[-1] > 10.0 * sigma_heading[100]
+    assert sigma_heading[-1] > 20.0 * sigma_tilt[-1]
+    angle = np.degrees(attitude_error_angle(result.x, truth.euler))
+    assert np.all(np.isfinite(angle)) and angle[late].max() < 3.0 * np.degrees(sigma_heading[-1])
+
+
+def test_alignment_from_first_samples_and_field_reference_from_data():
+    truth = generate(8, duration=5.0, euler0=(0.3, -0.4, 2.5), noise=False)
+    est = Estimator(EstimatorParams(mag_ref=(0.0, 1.0, 0.0), mag_ref_from_data=True))
+    out = est.initialize(truth.acc[0], truth.mag[0])
+    assert out.status == 16
+    np.testing.assert_allclose(out.x[:3], truth.euler[0], atol=1e-12)
+    expected_ref = [0.0, np.hypot(20.0, 0.0), -45.0]  # the truth's field is already north-aligned
+    np.testing.assert_allclose(est.filter.model.mag_ref, expected_ref, atol=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("changes", "name"),
+    [
+        ({"filter": "kalman"}, "filter"),
+        ({"gyro_noise_density": -1e-4}, "gyro_noise_density"),
+        ({"gyro_bias_drift": float("nan")}, "gyro_bias_drift"),
+        ({"acc_noise_std": 0.0}, "acc_noise_std"),
+        ({"mag_noise_std": float("inf")}, "mag_noise_std"),
+        ({"g": -9.81}, "g"),
+        ({"mag_ref": (0.0, 0.0, 0.0)}, "mag_ref"),
+        ({"mag_ref": (0.0, 0.0, -45.0)}, "mag_ref"),
+        ({"attitude0": (0.0, 2.0, 0.0)}, "theta0"),
+        ({"attitude0": (4.0, 0.0, 0.0)}, "phi0"),
+        ({"std_att0": 0.0}, "std_att0"),
+        ({"max_substep": 0.0}, "max_substep"),
+        ({"ensemble_size": 1}, "ensemble_size"),
+        ({"seed": -1}, "seed"),
+        ({"ukf_alpha": 0.0}, "ukf_alpha"),
+        ({"ukf_kappa": -7.0}, "ukf_kappa"),
+    ],
+)
+def test_bad_parameters_name_the_parameter_and_its_range(changes, name):
+    with pytest.raises(ValueError, match=name) as info:
+        EstimatorParams(**changes)
+    assert "must be" in str(info.value)
+
+
+def test_unknown_parameter_is_rejected():
+    with pytest.raises(TypeError):
+        EstimatorParams(gyro_noise=1.0)
+    with pytest.raises(TypeError, match="gyro_noise"):
+        EstimatorParams().replace(gyro_noise=1.0)
