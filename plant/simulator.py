@@ -1,0 +1,276 @@
+"""The plant: mission, vehicle and sensors stepped in time; ``simulate`` records a run.
+
+One ``Plant.advance(h)`` splits ``h`` into ``n = ceil(h / max_step)`` equal
+substeps. Each substep runs guidance and control on the state at its start,
+holds the rotor commands and the disturbances over it, integrates the
+vehicle with one RK4 step, renormalises the quaternion, then advances the
+disturbances. At the end of the call a sensor sample is drawn at the new
+time; ``outputs()`` returns it together with the true state at that time.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from plant.config import PlantConfig
+from plant.control import Controller
+from plant.disturbances import GaussMarkov
+from plant.dynamics import POS, QUAT, RATE, STATE_SIZE, VEL, RigidBody, rk4_step
+from plant.guidance import Guidance
+from plant.rotations import euler_from_dcm, heading, quat_from_euler, quat_to_dcm
+from plant.rotors import RotorSet
+from plant.scenarios import SCENARIOS
+from plant.sensors import SensorModel
+
+#: Names of ``Plant.outputs()``, as in the DronePlant FMU (``INTERFACE.md``).
+OUTPUT_NAMES: tuple[str, ...] = tuple(
+    f"{group}_{axis}"
+    for group, axes in (
+        ("gyro", "xyz"), ("acc", "xyz"), ("mag", "xyz"),
+        ("true", ("phi", "theta", "psi")), ("true_bias", "xyz"), ("true", "pqr"),
+        ("pos", "xyz"), ("vel", "xyz"),
+    )
+    for axis in axes
+)  # fmt: skip
+
+#: Version of the ``Plant.get_state`` layout.
+STATE_VERSION = 1
+
+
+class Plant:
+    """A quadcopter flying a scenario, with noisy sensors.
+
+    Parameters
+    ----------
+    config : PlantConfig
+        Run parameters (scenario, seed, noise levels, vehicle).
+    start_time : float
+        Time of the initial state and of the first sample, s.
+
+    Notes
+    -----
+    All randomness comes from one ``numpy.random.Generator`` seeded with
+    ``config.seed``: the same configuration gives the same samples, bit for
+    bit, for the same sequence of ``advance`` steps.
+    """
+
+    def __init__(self, config: PlantConfig, *, start_time: float = 0.0) -> None:
+        if not math.isfinite(start_time):
+            raise ValueError(f"start_time: expected a finite value but found {start_time!r}")
+        scenario = SCENARIOS[config.scenario]
+        vehicle = config.vehicle
+        rotors = RotorSet(vehicle)
+        self._config = config
+        self._body = RigidBody(vehicle, rotors, config.g)
+        self._controller = Controller(vehicle, rotors, config.g, scenario.tilt_max)
+        self._guidance = Guidance(
+            scenario.waypoints, scenario.limits, scenario.tolerance,
+            scenario.start_position, scenario.start_heading,
+        )
+        self._gusts = GaussMarkov(scenario.disturbance) if config.disturbances else None
+        self._sensors = SensorModel(config)
+        self._rng = np.random.default_rng(config.seed)
+        hover_speed = math.sqrt(vehicle.mass * config.g / (4.0 * vehicle.thrust_coeff))
+        self._time = float(start_time)
+        self._x = [
+            *scenario.start_position, 0.0, 0.0, 0.0,
+            *quat_from_euler(0.0, 0.0, scenario.start_heading), 0.0, 0.0, 0.0,
+            *([hover_speed] * 4),
+        ]
+        self._disturbance = [0.0] * 6
+        self._bias = config.bias0
+        self._row: list[float] = []
+        self._sample(config.sample_period, walk=False)
+
+    @property
+    def time(self) -> float:
+        """Current time, s."""
+        return self._time
+
+    @property
+    def config(self) -> PlantConfig:
+        """The run parameters."""
+        return self._config
+
+    @property
+    def waypoints_reached(self) -> int:
+        """Number of the scenario's waypoints reached so far."""
+        return self._guidance.reached
+
+    @property
+    def mission_complete(self) -> bool:
+        """True once the last waypoint has been reached (the vehicle then hovers there)."""
+        return self._guidance.complete
+
+    def outputs(self) -> dict[str, float]:
+        """Sensor sample and true state at the current time.
+
+        Returns
+        -------
+        dict
+            ``OUTPUT_NAMES`` to values: gyro (rad/s), acc (m/s^2) and mag (uT) in
+            body axes; true Euler angles 1-2-3 (rad); true gyro bias and body
+            rates (rad/s); position (m) and velocity (m/s), ground ENU.
+        """
+        return dict(zip(OUTPUT_NAMES, self._row, strict=True))
+
+    def advance(self, h: float) -> None:
+        """Advance by ``h`` seconds, then draw the sensor sample at the new time.
+
+        Parameters
+        ----------
+        h : float
+            Step, s, finite and > 0; any value, variable between calls.
+        """
+        if not (math.isfinite(h) and h > 0.0):
+            raise ValueError(f"h: expected a finite step > 0 but found {h!r}")
+        n = max(1, math.ceil(h / self._config.max_step - 1e-9))
+        substep = h / n
+        for _ in range(n):
+            self._substep(substep)
+        self._time += h
+        self._sample(h)
+
+    def _substep(self, h: float) -> None:
+        x = self._x
+        ref = self._guidance.update(x[POS], x[VEL], heading(x[QUAT]), h)
+        commands = self._controller.command(x, ref, h)
+        force, torque = self._disturbance[:3], self._disturbance[3:]
+        x = rk4_step(self._body.derivative, x, (commands, force, torque), h)
+        norm = math.sqrt(x[6] * x[6] + x[7] * x[7] + x[8] * x[8] + x[9] * x[9])
+        x[6:10] = [c / norm for c in x[6:10]]
+        self._x = x
+        if self._gusts is not None:
+            normals = self._rng.standard_normal(6).tolist()
+            self._disturbance = self._gusts.step(self._disturbance, normals, h)
+
+    def _sample(self, dt: float, *, walk: bool = True) -> None:
+        x = self._x
+        d = quat_to_dcm(x[QUAT])
+        rate = x[RATE]
+        accel = self._body.acceleration(x, self._disturbance[:3])
+        gyro, acc, mag, self._bias = self._sensors.measure(
+            d, rate, accel, self._bias, dt, self._rng, walk=walk
+        )
+        self._row = [*gyro, *acc, *mag, *euler_from_dcm(d), *self._bias, *rate, *x[POS], *x[VEL]]
+
+    def get_state(self) -> dict[str, Any]:
+        """The complete state as plain JSON-serialisable types.
+
+        Includes time, vehicle and rotor state, guidance progress and
+        reference, controller integrator, disturbances, gyro bias, the current
+        sample and the random generator. ``set_state`` on a plant with the
+        same configuration restores it exactly.
+        """
+        return {
+            "version": STATE_VERSION,
+            "scenario": self._config.scenario,
+            "time": self._time,
+            "x": list(self._x),
+            "guidance": self._guidance.get_state(),
+            "integral": list(self._controller.integral),
+            "disturbance": list(self._disturbance),
+            "bias": list(self._bias),
+            "sample": list(self._row),
+            "rng": self._rng.bit_generator.state,
+        }
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        """Restore a state returned by ``get_state`` (possibly through JSON).
+
+        Raises
+        ------
+        ValueError
+            If the state has another layout version or scenario, or wrong lengths.
+        """
+        for key, expected in (("version", STATE_VERSION), ("scenario", self._config.scenario)):
+            if state.get(key) != expected:
+                raise ValueError(f"state {key}: expected {expected} but found {state.get(key)!r}")
+        sizes = {"x": STATE_SIZE, "integral": 3, "disturbance": 6, "bias": 3,
+                 "sample": len(OUTPUT_NAMES)}
+        for key, size in sizes.items():
+            if len(state[key]) != size:
+                raise ValueError(
+                    f"state {key}: expected {size} values but found {len(state[key])}"
+                )
+        self._time = float(state["time"])
+        self._x = _floats(state["x"])
+        self._guidance.set_state(state["guidance"])
+        self._controller.integral = _floats(state["integral"])
+        self._disturbance = _floats(state["disturbance"])
+        self._bias = tuple(_floats(state["bias"]))
+        self._row = _floats(state["sample"])
+        self._rng.bit_generator.state = state["rng"]
+
+
+def _floats(values: Sequence[float]) -> list[float]:
+    return [float(v) for v in values]
+
+
+@dataclass(frozen=True)
+class SimulationRecord:
+    """Samples of a run, one row per sample period, starting at the start time.
+
+    Attributes
+    ----------
+    time : ndarray, shape (N,)
+        Sample times, s.
+    gyro, acc, mag : ndarray, shape (N, 3)
+        Sensor samples, body axes: rad/s, m/s^2, uT.
+    euler : ndarray, shape (N, 3)
+        True Euler angles 1-2-3 ``(phi, theta, psi)``, rad.
+    bias : ndarray, shape (N, 3)
+        True gyro bias, rad/s.
+    rates : ndarray, shape (N, 3)
+        True body angular velocity, rad/s.
+    pos, vel : ndarray, shape (N, 3)
+        Position (m) and velocity (m/s), ground ENU.
+    """
+
+    time: np.ndarray
+    gyro: np.ndarray
+    acc: np.ndarray
+    mag: np.ndarray
+    euler: np.ndarray
+    bias: np.ndarray
+    rates: np.ndarray
+    pos: np.ndarray
+    vel: np.ndarray
+
+
+def simulate(config: PlantConfig, duration: float) -> SimulationRecord:
+    """Run a plant for ``duration`` seconds and record every sample.
+
+    Parameters
+    ----------
+    config : PlantConfig
+        Run parameters; ``config.sample_period`` is the recording step.
+    duration : float
+        Length of the run, s (>= 0); the last sample is at the last whole
+        sample period not after it.
+
+    Returns
+    -------
+    SimulationRecord
+        ``N = floor(duration / sample_period) + 1`` samples, from t = 0.
+    """
+    if not (math.isfinite(duration) and duration >= 0.0):
+        raise ValueError(f"duration: expected a finite value >= 0 but found {duration!r}")
+    dt = config.sample_period
+    steps = math.floor(duration / dt + 1e-9)
+    plant = Plant(config)
+    rows = [plant._row]
+    for _ in range(steps):
+        plant.advance(dt)
+        rows.append(plant._row)
+    table = np.array(rows)
+    groups = table.reshape(len(rows), -1, 3).transpose(1, 0, 2)
+    gyro, acc, mag, euler, bias, rates, pos, vel = groups
+    return SimulationRecord(
+        np.arange(steps + 1) * dt, gyro, acc, mag, euler, bias, rates, pos, vel
+    )
