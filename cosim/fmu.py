@@ -1,0 +1,193 @@
+"""One FMI 2.0 co-simulation FMU, driven by variable name through fmpy.
+
+``Slave`` wraps fmpy's ``FMU2Slave``: it resolves names to value references
+once, sets parameters with the type the model description declares, collects
+the FMU's log messages, and moves blocks of Reals through preallocated ctypes
+arrays (the per-step path of the master and the benchmarks).
+"""
+
+from __future__ import annotations
+
+import ctypes
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import (
+    FMU2Slave,
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+    fmi2Real,
+    fmi2ValueReference,
+)
+from fmpy.logging import addLoggerProxy
+
+_STATUS = ("OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING")
+_libc = ctypes.CDLL(None)
+_libc.calloc.restype = ctypes.c_void_p
+_libc.calloc.argtypes = [ctypes.c_size_t, ctypes.c_size_t]
+_libc.free.argtypes = [ctypes.c_void_p]
+
+
+class FmuError(RuntimeError):
+    """An FMI call failed; the message carries the FMU's own log messages."""
+
+
+class RealBlock:
+    """A fixed list of Real variables exchanged as one numpy array."""
+
+    def __init__(self, slave: Slave, names: Sequence[str]) -> None:
+        self.names = tuple(names)
+        self._slave = slave
+        self._vr = (fmi2ValueReference * len(names))(*(slave.reference(n) for n in names))
+        self._values = (fmi2Real * len(names))()
+        self.array = np.ctypeslib.as_array(self._values)
+
+    def get(self) -> np.ndarray:
+        """The current values (a view valid until the next ``get``)."""
+        self._slave.fmu.fmi2GetReal(self._slave.fmu.component, self._vr, len(self._vr),
+                                    self._values)
+        return self.array
+
+    def set(self, values: Iterable[float]) -> None:
+        """Set all variables of the block."""
+        self.array[:] = values
+        self._slave.fmu.fmi2SetReal(self._slave.fmu.component, self._vr, len(self._vr),
+                                    self._values)
+
+
+class Slave:
+    """An instantiated co-simulation FMU.
+
+    Parameters
+    ----------
+    path : the ``.fmu`` file.
+    instance_name : the FMI instance name (shown in log messages).
+    logging : pass ``loggingOn`` to the FMU (pythonfmu forwards its Python
+        log messages, exception messages included, only when on).
+    unzip_dir : an already extracted copy of the FMU (shared between instances).
+    """
+
+    def __init__(self, path: Path | str, instance_name: str = "instance", *,
+                 logging: bool = True, unzip_dir: str | None = None) -> None:
+        self.path = Path(path)
+        if not self.path.is_file():
+            raise FileNotFoundError(f"FMU not found: {self.path}")
+        self.description = read_model_description(str(self.path))
+        self.variables = {v.name: v for v in self.description.modelVariables}
+        self.messages: list[str] = []
+        self._unzip_dir = unzip_dir or extract(str(self.path))
+        self.fmu = FMU2Slave(
+            guid=self.description.guid,
+            unzipDirectory=self._unzip_dir,
+            modelIdentifier=self.description.coSimulation.modelIdentifier,
+            instanceName=instance_name,
+        )
+        self._callbacks = self._make_callbacks()
+        self.fmu.instantiate(callbacks=self._callbacks, loggingOn=logging)
+
+    def _make_callbacks(self) -> fmi2CallbackFunctions:
+        def logger(_env, instance, status, category, message) -> None:
+            self.messages.append(
+                f"[{_STATUS[status] if status < len(_STATUS) else status}] "
+                f"{instance.decode(errors='replace')}: {message.decode(errors='replace')}"
+            )
+
+        callbacks = fmi2CallbackFunctions()
+        callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+        callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(_libc.calloc)
+        callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(_libc.free)
+        addLoggerProxy(ctypes.byref(callbacks))
+        return callbacks
+
+    def reference(self, name: str) -> int:
+        """The value reference of variable ``name``."""
+        try:
+            return self.variables[name].valueReference
+        except KeyError:
+            raise KeyError(f"{self.path.name} has no variable {name!r}") from None
+
+    def block(self, names: Sequence[str]) -> RealBlock:
+        """A ``RealBlock`` for the Real variables ``names``."""
+        return RealBlock(self, names)
+
+    def call(self, function: str, *args: Any) -> Any:
+        """Call an fmpy ``FMU2Slave`` method; a failure raises ``FmuError`` with the log."""
+        try:
+            return getattr(self.fmu, function)(*args)
+        except Exception as error:
+            log = "\n".join(self.messages[-10:])
+            raise FmuError(f"{self.path.name}: {function} failed ({error})"
+                           + (f"\n{log}" if log else "")) from None
+
+    def set(self, values: dict[str, Any]) -> None:
+        """Set variables by name, each with the type its model description declares."""
+        for name, value in values.items():
+            variable = self.variables.get(name)
+            if variable is None:
+                raise KeyError(f"{self.path.name} has no variable {name!r}; known: "
+                               + ", ".join(sorted(self.variables)))
+            setter = {"Real": "setReal", "Integer": "setInteger",
+                      "Boolean": "setBoolean"}[variable.type]
+            cast = {"Real": float, "Integer": int, "Boolean": bool}[variable.type]
+            self.call(setter, [variable.valueReference], [cast(value)])
+
+    def get(self, names: Sequence[str]) -> dict[str, Any]:
+        """Variables by name (any type)."""
+        values = {}
+        for name in names:
+            variable = self.variables[name]
+            getter = {"Real": "getReal", "Integer": "getInteger",
+                      "Boolean": "getBoolean"}[variable.type]
+            values[name] = self.call(getter, [variable.valueReference])[0]
+        return values
+
+    def setup(self, start_time: float = 0.0, parameters: dict[str, Any] | None = None,
+              stop_time: float | None = None) -> None:
+        """``setupExperiment``, then enter initialization mode and set ``parameters``."""
+        self.call("setupExperiment", None, start_time, stop_time)
+        self.call("enterInitializationMode")
+        self.set(parameters or {})
+
+    def exit_initialization(self) -> None:
+        """``exitInitializationMode``: outputs now describe the start time."""
+        self.call("exitInitializationMode")
+
+    def do_step(self, time: float, step: float) -> None:
+        """``doStep(time, step)``."""
+        self.call("doStep", time, step)
+
+    def get_state(self) -> Any:
+        """An FMU state handle (``fmi2GetFMUstate``); free it with ``free_state``."""
+        return self.call("getFMUstate")
+
+    def set_state(self, state: Any) -> None:
+        """Restore a state handle."""
+        self.call("setFMUstate", state)
+
+    def free_state(self, state: Any) -> None:
+        """Free a state handle."""
+        self.call("freeFMUstate", state)
+
+    def serialize(self, state: Any) -> bytes:
+        """The state as bytes (``fmi2SerializeFMUstate``)."""
+        return bytes(self.call("serializeFMUstate", state))
+
+    def deserialize(self, data: bytes) -> Any:
+        """A state handle from ``serialize``'s bytes."""
+        return self.call("deSerializeFMUstate", data)
+
+    def reset(self) -> None:
+        """``fmi2Reset``: back to the state after instantiation."""
+        self.call("reset")
+
+    def close(self) -> None:
+        """Terminate and free the instance."""
+        try:
+            self.call("terminate")
+        finally:
+            self.fmu.freeInstance()

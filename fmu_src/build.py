@@ -1,0 +1,101 @@
+"""Build ``AttitudeEstimator.fmu`` and ``DronePlant.fmu`` reproducibly.
+
+Each FMU is pythonfmu's build of one slave module, bundled with
+``fmu_support.py`` and the library it wraps (``estimator/`` or ``plant/``),
+then repacked: entries sorted, timestamps fixed, ``__pycache__`` dropped, and
+a ``resources/requirements.txt`` added for ``pythonfmu deploy``. With the GUID
+derived from the sources (``fmu_support``), the same sources give the same
+bytes.
+"""
+
+from __future__ import annotations
+
+import shutil
+import tempfile
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+
+from pythonfmu import FmuBuilder
+
+ROOT = Path(__file__).resolve().parent.parent
+SOURCE = Path(__file__).resolve().parent
+
+#: FMI capability flags written into ``<CoSimulation>`` (state save/restore works).
+OPTIONS = {"canGetAndSetFMUstate": True, "canSerializeFMUstate": True}
+
+_FIXED_TIME = (2020, 1, 1, 0, 0, 0)
+
+
+@dataclass(frozen=True)
+class FmuSpec:
+    """One FMU: its slave module, the library package it bundles, its Python needs."""
+
+    model: str
+    script: Path
+    package: Path
+    requirements: tuple[str, ...]
+
+    def sources(self) -> list[Path]:
+        """Every file whose change makes the FMU out of date."""
+        return [self.script, SOURCE / "fmu_support.py", SOURCE / "build.py",
+                *sorted(self.package.rglob("*.py"))]
+
+
+FMUS = (
+    FmuSpec("AttitudeEstimator", SOURCE / "attitude_estimator.py", ROOT / "estimator",
+            ("numpy",)),
+    FmuSpec("DronePlant", SOURCE / "drone_plant.py", ROOT / "plant", ("numpy",)),
+)
+
+
+def build(dest: Path | str = ROOT / "dist") -> list[Path]:
+    """Build both FMUs into ``dest``; returns their paths."""
+    dest = Path(dest)
+    dest.mkdir(parents=True, exist_ok=True)
+    return [build_one(spec, dest) for spec in FMUS]
+
+
+def build_one(spec: FmuSpec, dest: Path) -> Path:
+    """Build the FMU of ``spec`` into ``dest / <model>.fmu``."""
+    with tempfile.TemporaryDirectory(prefix="fmu_build_") as work:
+        work = Path(work)
+        package = work / spec.package.name
+        shutil.copytree(spec.package, package,
+                        ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+        raw = FmuBuilder.build_FMU(
+            spec.script, dest=work / "raw", project_files=[SOURCE / "fmu_support.py", package],
+            **OPTIONS,
+        )
+        target = dest / f"{spec.model}.fmu"
+        _repack(raw, target, requirements="\n".join(spec.requirements) + "\n")
+    return target
+
+
+def _repack(raw: Path, target: Path, requirements: str) -> None:
+    """Rewrite ``raw`` into ``target`` with sorted entries and fixed timestamps."""
+    with zipfile.ZipFile(raw) as source:
+        entries = {info.filename: source.read(info) for info in source.infolist()
+                   if "__pycache__" not in info.filename}
+    entries["resources/requirements.txt"] = requirements.encode()
+    tmp = target.with_suffix(".fmu.part")
+    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as out:
+        for name in sorted(entries):
+            info = zipfile.ZipInfo(name, date_time=_FIXED_TIME)
+            info.compress_type = zipfile.ZIP_DEFLATED
+            info.external_attr = 0o644 << 16
+            out.writestr(info, entries[name])
+    tmp.replace(target)
+
+
+def is_stale(dest: Path | str = ROOT / "dist") -> bool:
+    """True when an FMU in ``dest`` is missing or older than one of its sources."""
+    dest = Path(dest)
+    for spec in FMUS:
+        fmu = dest / f"{spec.model}.fmu"
+        if not fmu.exists():
+            return True
+        built = fmu.stat().st_mtime
+        if any(path.stat().st_mtime > built for path in spec.sources()):
+            return True
+    return False

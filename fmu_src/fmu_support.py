@@ -1,0 +1,159 @@
+"""What both FMUs need on top of pythonfmu 0.7.0.
+
+pythonfmu writes no units, no ``InitialUnknowns``, a time-based GUID and a
+generation date, and lets Integer/Boolean variables default to continuous
+variability (invalid FMI). ``DocumentedSlave`` fixes all of that where the
+model description is produced (``to_xml``, called by the builder), and logs
+every Python exception before pythonfmu turns it into ``fmi2Fatal`` (the host
+sees the message when logging is on).
+
+This module is bundled into both FMUs under the same name; the two FMUs of
+one build carry identical copies, so sharing it in one process is harmless.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import traceback
+import uuid
+from pathlib import Path
+from typing import Any
+from xml.etree.ElementTree import Element, SubElement
+
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
+from pythonfmu.enums import Fmi2Status
+
+#: Units used by the FMUs, with their SI base-unit exponents where FMI can
+#: express them (integer exponents only: the noise densities have none).
+UNITS: dict[str, dict[str, str]] = {
+    "rad": {"rad": "1"},
+    "rad/s": {"rad": "1", "s": "-1"},
+    "m": {"m": "1"},
+    "m/s": {"m": "1", "s": "-1"},
+    "m/s2": {"m": "1", "s": "-2"},
+    "s": {"s": "1"},
+    "uT": {"kg": "1", "s": "-2", "A": "-1", "factor": "1e-06"},
+    "rad/s/sqrt(Hz)": {},
+    "rad/s2/sqrt(Hz)": {},
+    "1": {},
+}
+
+_CAUSALITY = {
+    "parameter": Fmi2Causality.parameter,
+    "input": Fmi2Causality.input,
+    "output": Fmi2Causality.output,
+}
+
+
+class _UnitReal(Real):
+    """A pythonfmu Real that also writes its ``unit`` attribute."""
+
+    def __init__(self, name: str, unit: str, **kwargs: Any) -> None:
+        super().__init__(name, **kwargs)
+        self.unit = unit
+
+    def to_xml(self) -> Element:
+        node = super().to_xml()
+        node.find("Real").set("unit", self.unit)
+        return node
+
+
+def logged(method):
+    """Log any exception of an FMI callback with its traceback, then re-raise it."""
+
+    @functools.wraps(method)
+    def wrapper(self: DocumentedSlave, *args: Any, **kwargs: Any) -> Any:
+        try:
+            return method(self, *args, **kwargs)
+        except Exception as error:
+            self.log(f"{method.__name__}: {error}", Fmi2Status.error)
+            self.log(traceback.format_exc(), Fmi2Status.error, category="logAll")
+            raise
+
+    return wrapper
+
+
+class DocumentedSlave(Fmi2Slave):
+    """An ``Fmi2Slave`` whose variables all carry a description (and a unit for Reals)."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        self._units_used: set[str] = set()
+
+    def add(self, kind: str, name: str, description: str, unit: str | None = None) -> None:
+        """Register attribute ``name`` as a variable.
+
+        ``kind`` is "parameter", "input" or "output"; the type follows the
+        attribute's current value (float Real, bool Boolean, int Integer).
+        Reals need ``unit`` (a key of ``UNITS``). Parameters are fixed,
+        Integer and Boolean inputs and outputs discrete, Real ones continuous.
+        """
+        value = getattr(self, name)
+        causality = _CAUSALITY[kind]
+        discrete_or_fixed = (Fmi2Variability.fixed if kind == "parameter"
+                             else Fmi2Variability.discrete)
+        if isinstance(value, bool):
+            variable = Boolean(name, causality=causality, description=description,
+                               variability=discrete_or_fixed)
+        elif isinstance(value, int):
+            variable = Integer(name, causality=causality, description=description,
+                               variability=discrete_or_fixed)
+        else:
+            if unit not in UNITS:
+                raise ValueError(
+                    f"variable {name}: unit must be one of {list(UNITS)}, got {unit!r}"
+                )
+            self._units_used.add(unit)
+            variability = (Fmi2Variability.fixed if kind == "parameter"
+                           else Fmi2Variability.continuous)
+            variable = _UnitReal(name, unit, causality=causality, description=description,
+                                 variability=variability)
+        self.register_variable(variable)
+
+    def to_xml(self, model_options: dict[str, str] = dict()) -> Element:  # noqa: B006 (pythonfmu's signature)
+        """pythonfmu's model description, completed to what FMI 2.0 and tools expect."""
+        root = super().to_xml(model_options)
+        root.attrib.pop("generationDateAndTime", None)
+        units = Element("UnitDefinitions")
+        for name in sorted(self._units_used):
+            unit = SubElement(units, "Unit", name=name)
+            if UNITS[name]:
+                SubElement(unit, "BaseUnit", UNITS[name])
+        root.insert(list(root).index(root.find("CoSimulation")) + 1, units)
+        structure = root.find("ModelStructure")
+        outputs = structure.find("Outputs")
+        initial = SubElement(structure, "InitialUnknowns")
+        for unknown in outputs:
+            # Outputs change only in doStep: no direct feedthrough from the inputs.
+            unknown.set("dependencies", "")
+            SubElement(initial, "Unknown", index=unknown.get("index"))
+        root.set("guid", self._reproducible_guid(root))
+        return root
+
+    def _reproducible_guid(self, root: Element) -> str:
+        """A GUID derived from the bundled sources and the variables, not from the clock."""
+        digest = hashlib.sha256()
+        if self.resources is not None:
+            for path in sorted(Path(self.resources).rglob("*.py")):
+                if "__pycache__" not in path.parts:
+                    digest.update(path.relative_to(self.resources).as_posix().encode())
+                    digest.update(path.read_bytes())
+        for variable in root.find("ModelVariables"):
+            digest.update(repr(sorted(variable.attrib.items())).encode())
+        return "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, digest.hexdigest())) + "}"
+
+    def _get_fmu_state(self) -> dict[str, Any]:
+        return {"variables": super()._get_fmu_state(), "model": self.get_model_state()}
+
+    def _set_fmu_state(self, state: dict[str, Any]) -> None:
+        super()._set_fmu_state(state["variables"])
+        self.set_model_state(state["model"])
+
+    def get_model_state(self) -> Any:
+        """JSON-serialisable state of the wrapped model (beyond the FMU variables)."""
+        raise NotImplementedError
+
+    def set_model_state(self, state: Any) -> None:
+        """Restore what ``get_model_state`` returned."""
+        raise NotImplementedError
