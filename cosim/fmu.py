@@ -120,8 +120,12 @@ class Slave:
         try:
             return getattr(self.fmu, function)(*args)
         except Exception as error:
+            errors = [m for m in self.messages
+                      if m.startswith(("[ERROR]", "[FATAL]"))
+                      and "Traceback" not in m and "Fatal py exception" not in m]
+            reason = errors[-1].split(": ", 1)[-1].splitlines()[0] if errors else str(error)
             log = "\n".join(self.messages[-10:])
-            raise FmuError(f"{self.path.name}: {function} failed ({error})"
+            raise FmuError(f"{self.path.name}: {function} failed: {reason}"
                            + (f"\n{log}" if log else "")) from None
 
     def set(self, values: dict[str, Any]) -> None:

@@ -1,4 +1,4 @@
-"""Build ``AttitudeEstimator.fmu`` and ``DronePlant.fmu`` reproducibly.
+"""Build ``AttitudeEstimator.fmu``, ``DronePlant.fmu`` and ``DroneAttitude.ssp`` reproducibly.
 
 Each FMU is pythonfmu's build of one slave module, bundled with
 ``fmu_support.py`` and the library it wraps (``estimator/`` or ``plant/``),
@@ -18,6 +18,8 @@ from pathlib import Path
 
 from pythonfmu import FmuBuilder
 
+from .ssp import write_ssp
+
 ROOT = Path(__file__).resolve().parent.parent
 SOURCE = Path(__file__).resolve().parent
 
@@ -25,6 +27,7 @@ SOURCE = Path(__file__).resolve().parent
 OPTIONS = {"canGetAndSetFMUstate": True, "canSerializeFMUstate": True}
 
 _FIXED_TIME = (2020, 1, 1, 0, 0, 0)
+SSP_NAME = "DroneAttitude.ssp"
 
 
 @dataclass(frozen=True)
@@ -50,10 +53,11 @@ FMUS = (
 
 
 def build(dest: Path | str = ROOT / "dist") -> list[Path]:
-    """Build both FMUs into ``dest``; returns their paths."""
+    """Build both FMUs and the SSP of the coupled system into ``dest``; returns their paths."""
     dest = Path(dest)
     dest.mkdir(parents=True, exist_ok=True)
-    return [build_one(spec, dest) for spec in FMUS]
+    estimator, plant = (build_one(spec, dest) for spec in FMUS)
+    return [estimator, plant, write_ssp(estimator, plant, dest / SSP_NAME)]
 
 
 def build_one(spec: FmuSpec, dest: Path) -> Path:
@@ -91,6 +95,8 @@ def _repack(raw: Path, target: Path, requirements: str) -> None:
 def is_stale(dest: Path | str = ROOT / "dist") -> bool:
     """True when an FMU in ``dest`` is missing or older than one of its sources."""
     dest = Path(dest)
+    if not (dest / SSP_NAME).exists():
+        return True
     for spec in FMUS:
         fmu = dest / f"{spec.model}.fmu"
         if not fmu.exists():

@@ -140,3 +140,20 @@ def plant_run(path: Path, parameters: dict[str, Any], n: int, h: float) -> np.nd
         rows.append(block.get().copy())
     slave.close()
     return np.array(rows)
+
+
+def ssp_run(path: Path, stop_time: float, names: list[str]) -> dict[str, np.ndarray]:
+    """``fmpy.ssp.simulate_ssp`` of the SSP; the recorded columns ``names``."""
+    from fmpy.ssp.simulation import simulate_ssp
+
+    result = simulate_ssp(str(path), stop_time=stop_time, step_size=0.01)
+    return {name: np.asarray(result[name]) for name in names}
+
+
+def master_run(estimator: Path, plant: Path, duration: float) -> dict[str, np.ndarray]:
+    """The project's master on scenario 1 with the CDEKF: time, truth and estimate."""
+    from cosim.master import CosimConfig, cosimulate
+
+    run = cosimulate(CosimConfig(duration=duration), estimator, plant)
+    return {"time": run.time, "true_psi": run.truth["true_psi"],
+            "x": run.estimates["ekf"].x}

@@ -1,0 +1,299 @@
+"""``attitude-fmu``: co-simulate, replay recordings, run Monte Carlo campaigns, build and validate.
+
+Every command prints what it measured and writes its files under ``--out``
+(default ``results/``). Errors in the input end the command with a one-line
+message on stderr and exit status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from estimator import FILTERS
+from plant import SCENARIOS
+
+from .fmu import FmuError
+from .recorded import RecordingError
+
+DEFAULT_OUT = Path("results")
+
+
+def _assignment(text: str) -> tuple[str, Any]:
+    """``NAME=VALUE`` with VALUE a number or true/false."""
+    name, sep, value = text.partition("=")
+    if not sep or not name:
+        raise argparse.ArgumentTypeError(f"expected NAME=VALUE, got {text!r}")
+    if value.lower() in ("true", "false"):
+        return name, value.lower() == "true"
+    try:
+        return name, float(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"{name}: {value!r} is not a number or true/false") from None
+
+
+def _positive(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not value > 0 or value != value or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text}")
+    return value
+
+
+def _count(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {value}")
+    return value
+
+
+def _filters(choice: str) -> tuple[str, ...]:
+    return FILTERS if choice == "all" else (choice,)
+
+
+def _common(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--filter", choices=(*FILTERS, "all"), default="ekf",
+                        help="ekf (CDEKF), ukf (CDUKF), enkf (CDEnKF) or all side by side "
+                             "(default: %(default)s)")
+    parser.add_argument("--set", dest="estimator_set", metavar="NAME=VALUE", action="append",
+                        type=_assignment, default=[],
+                        help="set an AttitudeEstimator FMU parameter, e.g. acc_noise_std=0.2 "
+                             "(repeatable)")
+    parser.add_argument("--out", type=Path, default=DEFAULT_OUT,
+                        help="folder for the CSV files and plots (default: %(default)s)")
+    parser.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    parser.add_argument("--fmu-dir", type=Path, default=None,
+                        help="folder of the FMUs (default: dist/ of the source tree, built "
+                             "when missing or older than the sources)")
+
+
+def make_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``attitude-fmu``."""
+    parser = argparse.ArgumentParser(
+        prog="attitude-fmu",
+        description="Drone attitude estimation FMUs: co-simulation, replay, Monte Carlo.")
+    commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    scenarios = "; ".join(f"{n}: {s.name}" for n, s in SCENARIOS.items())
+
+    run = commands.add_parser("run", help="co-simulate DronePlant.fmu and AttitudeEstimator.fmu",
+                              description="Fly a plant scenario with the estimator FMU(s) "
+                                          "attached; print the error table, write CSV and plots.")
+    run.add_argument("--scenario", type=int, choices=sorted(SCENARIOS), default=1,
+                     help=f"plant scenario ({scenarios}; default: %(default)s)")
+    run.add_argument("--duration", type=_positive, default=None,
+                     help="s, simulated time (default: the scenario's duration)")
+    run.add_argument("--step", type=_positive, default=0.01,
+                     help="s, communication step (default: %(default)s, the sensor period)")
+    run.add_argument("--seed", type=_count, default=0, help="seed of the plant noise, bias "
+                     "walk and gusts, and of the CDEnKF (default: %(default)s)")
+    run.add_argument("--ideal-sensors", action="store_true", help="noise-free sensors")
+    run.add_argument("--plant-set", metavar="NAME=VALUE", action="append", type=_assignment,
+                     default=[], help="set a DronePlant FMU parameter (repeatable)")
+    _common(run)
+
+    replay = commands.add_parser(
+        "replay", help="run the estimator FMU over a recorded sensor file",
+        description="Replay a CSV (format in cosim/recorded.py and the README) or BROAD HDF5 "
+                    "recording through AttitudeEstimator.fmu; with truth, print BROAD's "
+                    "error metrics.")
+    replay.add_argument("file", type=Path, help="recording: .csv, or .hdf5 (BROAD)")
+    replay.add_argument("--start", type=float, default=0.0,
+                        help="s from the first sample, start of the slice (default: 0)")
+    replay.add_argument("--stop", type=_positive, default=None,
+                        help="s from the first sample, end of the slice (default: the end)")
+    replay.add_argument("--mag-ref", type=float, nargs=3, metavar=("X", "Y", "Z"), default=None,
+                        help="uT, the ENU field; default: its dip and magnitude from the first "
+                             "samples (mag_ref_from_data)")
+    replay.add_argument("--noise-from-data", type=_positive, metavar="SECONDS", default=None,
+                        help="estimate the noise parameters and initial gyro bias from the "
+                             "first SECONDS of the recording (the device must be at rest)")
+    _common(replay)
+
+    mc = commands.add_parser("montecarlo", help="seeded co-simulation campaign per filter",
+                             description="N seeded co-simulations; per filter the spread of the "
+                                         "RMSE and the run-averaged NEES with its chi-square "
+                                         "bounds.")
+    mc.add_argument("--runs", type=_count, default=20, help="number of seeds (default: 20)")
+    mc.add_argument("--scenario", type=int, choices=sorted(SCENARIOS), default=1,
+                    help=f"plant scenario ({scenarios}; default: %(default)s)")
+    mc.add_argument("--duration", type=_positive, default=30.0,
+                    help="s per run (default: %(default)s)")
+    mc.add_argument("--seed", type=_count, default=0, help="first seed (default: 0)")
+    mc.add_argument("--workers", type=_count, default=0,
+                    help="local processes (default: 0 = one per CPU)")
+    mc.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                    help="run on the Dask cluster at ADDRESS (e.g. tcp://host:8786) instead")
+    _common(mc)
+    mc.set_defaults(filter="all")
+
+    build = commands.add_parser("build", help="build both FMUs",
+                                description="Build AttitudeEstimator.fmu and DronePlant.fmu.")
+    build.add_argument("--dest", type=Path, default=None, help="folder (default: dist/)")
+    validate = commands.add_parser("validate", help="validate both FMUs with fmpy",
+                                   description="fmpy validation of both FMUs (built if needed).")
+    validate.add_argument("--fmu-dir", type=Path, default=None, help="folder (default: dist/)")
+    return parser
+
+
+def _fmus(folder: Path | None) -> tuple[Path, Path]:
+    from .master import DIST, ensure_fmus
+
+    return ensure_fmus(folder or DIST)
+
+
+def _run(args: argparse.Namespace) -> None:
+    from .master import CosimConfig, cosimulate
+    from .results import format_table, summarize, write_csv, write_summaries
+
+    duration = args.duration or SCENARIOS[args.scenario].duration
+    config = CosimConfig(scenario=args.scenario, filters=_filters(args.filter),
+                         duration=duration, step=args.step, seed=args.seed,
+                         noise=not args.ideal_sensors, plant_parameters=dict(args.plant_set),
+                         estimator_parameters=dict(args.estimator_set))
+    estimator_fmu, plant_fmu = _fmus(args.fmu_dir)
+    run = cosimulate(config, estimator_fmu, plant_fmu)
+    summaries = summarize(run)
+    steps = config.steps
+    print(f"Scenario {args.scenario} ({SCENARIOS[args.scenario].name}), {duration:g} s at "
+          f"{args.step:g} s, seed {args.seed}: {steps} steps in {run.wall_time:.2f} s "
+          f"(real-time factor {duration / run.wall_time:.0f})")
+    print(format_table(summaries))
+    args.out.mkdir(parents=True, exist_ok=True)
+    write_csv(run, args.out / "cosim.csv")
+    write_summaries(summaries, args.out / "summary.csv")
+    written = [args.out / "cosim.csv", args.out / "summary.csv"]
+    if not args.no_plots:
+        from .plots import plot_all
+
+        written += plot_all(run.time, run.estimates, run.true_state, args.out)
+    print("wrote " + ", ".join(str(p) for p in written))
+
+
+def _replay(args: argparse.Namespace) -> None:
+    import numpy as np
+
+    from estimator import Status
+
+    from .noise import noise_parameters
+    from .recorded import broad_errors, read, replay, write_replay_csv
+
+    recording = read(args.file)
+    if args.start or args.stop:
+        recording = recording.slice(args.start, args.stop or np.inf)
+    parameters: dict[str, Any] = {"mag_ref_from_data": args.mag_ref is None}
+    if args.mag_ref is not None:
+        parameters.update(zip(("mag_ref_x", "mag_ref_y", "mag_ref_z"), args.mag_ref,
+                              strict=True))
+    if args.noise_from_data:
+        found = noise_parameters(recording, args.noise_from_data)
+        print(f"noise from the first {args.noise_from_data:g} s: "
+              + ", ".join(f"{k}={v:.3g}" for k, v in found.items()))
+        parameters.update(found)
+    parameters.update(dict(args.estimator_set))
+    estimator_fmu, _ = _fmus(args.fmu_dir)
+    duration = recording.time[-1] - recording.time[0]
+    print(f"{recording.name}: {len(recording.time)} samples, {duration:.1f} s")
+    estimates = {}
+    for name in _filters(args.filter):
+        parameters["filter"] = FILTERS.index(name) + 1
+        estimates[name] = replay(recording, estimator_fmu, parameters, f"replay_{name}")
+    truth = recording.true_euler
+    rows = []
+    for name, estimate in estimates.items():
+        flags = {flag.name: int(np.count_nonzero(estimate.status & flag)) for flag in Status}
+        line = f"{name:>5}: {estimate.step_time * 1e6:.0f} us/step"
+        if truth is not None:
+            errors = broad_errors(estimate.x[:, :3], recording.quaternion, recording.scored)
+            rows.append((name, errors))
+            line += ("  RMSE total {total:.2f} deg, heading {heading:.2f} deg, "
+                     "inclination {inclination:.2f} deg").format(**errors)
+        flagged = ", ".join(f"{k} {v}" for k, v in flags.items() if v)
+        print(line + (f"  (flags: {flagged})" if flagged else ""))
+    args.out.mkdir(parents=True, exist_ok=True)
+    csv_path = args.out / f"replay_{Path(recording.name).stem}.csv"
+    write_replay_csv(recording, estimates, csv_path)
+    written = [csv_path]
+    if not args.no_plots:
+        from .plots import plot_all
+
+        written += plot_all(recording.time - recording.time[0], estimates, truth, args.out,
+                            prefix=f"replay_{Path(recording.name).stem}_")
+    print("wrote " + ", ".join(str(p) for p in written))
+
+
+def _montecarlo(args: argparse.Namespace) -> None:
+    from .master import CosimConfig
+    from .montecarlo import campaign, format_campaign, save_campaign, summarize_campaign
+
+    try:
+        from tqdm import tqdm
+    except ImportError:  # the progress bar is a nicety
+        tqdm = None
+    if args.runs < 1:
+        raise ValueError(f"--runs must be >= 1, got {args.runs}")
+    config = CosimConfig(scenario=args.scenario, filters=_filters(args.filter),
+                         duration=args.duration, seed=args.seed,
+                         estimator_parameters=dict(args.estimator_set))
+    estimator_fmu, plant_fmu = _fmus(args.fmu_dir)
+    progress = (lambda it: tqdm(it, total=args.runs, desc="runs", file=sys.stderr)) if tqdm \
+        else (lambda it: it)
+    results = campaign(config, args.runs, estimator_fmu, plant_fmu, workers=args.workers,
+                       scheduler=args.scheduler, progress=progress)
+    summaries = summarize_campaign(results)
+    print(f"Scenario {args.scenario}, {args.runs} runs of {args.duration:g} s "
+          f"(seeds {args.seed}..{args.seed + args.runs - 1})")
+    print(format_campaign(summaries))
+    args.out.mkdir(parents=True, exist_ok=True)
+    path = args.out / f"montecarlo_scenario{args.scenario}.json"
+    save_campaign(results, summaries, path)
+    print(f"wrote {path}")
+
+
+def _build(args: argparse.Namespace) -> None:
+    from fmu_src.build import ROOT, build
+
+    for path in build(args.dest or ROOT / "dist"):
+        print(path)
+
+
+def _validate(args: argparse.Namespace) -> None:
+    from fmpy.validation import validate_fmu
+
+    problems = 0
+    for path in _fmus(args.fmu_dir):
+        found = validate_fmu(str(path))
+        problems += len(found)
+        print(f"{path}: " + ("no problems" if not found else f"{len(found)} problem(s)"))
+        for problem in found:
+            print(f"  {problem}")
+    if problems:
+        raise SystemExit(1)
+
+
+COMMANDS = {"run": _run, "replay": _replay, "montecarlo": _montecarlo, "build": _build,
+            "validate": _validate}
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``attitude-fmu`` console script."""
+    args = make_parser().parse_args(argv)
+    try:
+        COMMANDS[args.command](args)
+    except (ValueError, KeyError, OSError, FmuError, RecordingError, RuntimeError) as error:
+        message = str(error).splitlines()[0] if str(error) else type(error).__name__
+        print(f"attitude-fmu {args.command}: error: {message}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

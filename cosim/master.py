@@ -1,0 +1,203 @@
+"""The co-simulation master: DronePlant.fmu coupled to AttitudeEstimator.fmu.
+
+Jacobi coupling at fixed communication points ``t_k = t0 + k h`` (computed
+from ``k``, so no round-off accumulates): at each ``t_k`` the master reads the
+plant's sensor and truth outputs and every estimator's outputs (all
+describing ``t_k``), records them, sets the sensor samples as the estimators'
+inputs, and then steps every FMU from ``t_k`` to ``t_{k+1}``
+(``INTERFACE.md``, "Timing" and "Coupling"). Several estimator instances
+(one per filter) share one plant, so they see the very same samples.
+
+Results go into arrays preallocated for the whole run (about 330 bytes per
+communication point for one filter: a one-hour flight at 100 Hz takes
+about 120 MB).
+"""
+
+from __future__ import annotations
+
+import time as clock
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from estimator import FILTERS, STATE_NAMES
+from fmu_src.build import ROOT, build, is_stale
+from plant import OUTPUT_NAMES as PLANT_OUTPUTS
+
+from .fmu import Slave
+
+SENSORS = tuple(f"{sensor}_{axis}" for sensor in ("gyro", "acc", "mag") for axis in "xyz")
+TRUTH = tuple(name for name in PLANT_OUTPUTS if name not in SENSORS)
+ESTIMATE = STATE_NAMES + tuple(f"std_{name}" for name in STATE_NAMES) + ("nis",)
+DIST = ROOT / "dist"
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """One filter's outputs at every communication point.
+
+    Attributes
+    ----------
+    x : (N, 6) phi, theta, psi (rad) and bias (rad/s).
+    std : (N, 6) one-sigma of ``x``.
+    nis : (N,) NIS of the last update.
+    status : (N,) ``status`` bits.
+    step_time : s, mean wall-clock time of one estimator ``doStep`` (FMU call included).
+    """
+
+    x: np.ndarray
+    std: np.ndarray
+    nis: np.ndarray
+    status: np.ndarray
+    step_time: float
+
+
+@dataclass(frozen=True)
+class Run:
+    """What one co-simulation recorded.
+
+    Attributes
+    ----------
+    time : (N,) s, communication points.
+    sensors : (N, 9) gyro (rad/s), acc (m/s^2), mag (uT), body axes.
+    truth : ``TRUTH`` name -> (N,) true state (Euler rad, bias and rates rad/s, ENU m, m/s).
+    estimates : filter name -> ``Estimate``.
+    wall_time : s, the whole loop.
+    """
+
+    time: np.ndarray
+    sensors: np.ndarray
+    truth: dict[str, np.ndarray]
+    estimates: dict[str, Estimate]
+    wall_time: float
+
+    @property
+    def true_state(self) -> np.ndarray:
+        """(N, 6) true phi, theta, psi (rad) and bias (rad/s)."""
+        names = ("true_phi", "true_theta", "true_psi", "true_bias_x", "true_bias_y",
+                 "true_bias_z")
+        return np.column_stack([self.truth[n] for n in names])
+
+
+@dataclass(frozen=True)
+class CosimConfig:
+    """One co-simulation.
+
+    Attributes
+    ----------
+    scenario : plant scenario number (``plant.SCENARIOS``).
+    filters : names of the filters to run side by side ("ekf", "ukf", "enkf").
+    duration : s, > 0.
+    step : s, communication step (default the sensor period), > 0.
+    seed : plant seed (noise, bias walk, gusts); also the CDEnKF seed.
+    noise : false gives ideal sensors.
+    plant_parameters, estimator_parameters : further FMU parameters by name.
+    """
+
+    scenario: int = 1
+    filters: Sequence[str] = ("ekf",)
+    duration: float = 60.0
+    step: float = 0.01
+    seed: int = 0
+    noise: bool = True
+    plant_parameters: dict[str, Any] = field(default_factory=dict)
+    estimator_parameters: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        for name in self.filters:
+            if name not in FILTERS:
+                raise ValueError(f"filter must be one of {', '.join(FILTERS)}, got {name!r}")
+        if not self.filters:
+            raise ValueError("filters must name at least one filter")
+        if not (np.isfinite(self.duration) and self.duration > 0):
+            raise ValueError(f"duration must be a finite number of seconds > 0, got "
+                             f"{self.duration!r}")
+        if not (np.isfinite(self.step) and 0 < self.step <= self.duration):
+            raise ValueError(f"step must be in (0, duration], got {self.step!r}")
+
+    @property
+    def steps(self) -> int:
+        """Number of communication steps."""
+        return int(round(self.duration / self.step))
+
+
+def ensure_fmus(dist: Path = DIST) -> tuple[Path, Path]:
+    """Paths of the estimator and plant FMUs, built first when missing or out of date."""
+    if is_stale(dist):
+        build(dist)
+    return dist / "AttitudeEstimator.fmu", dist / "DronePlant.fmu"
+
+
+def cosimulate(config: CosimConfig, estimator_fmu: Path | None = None,
+               plant_fmu: Path | None = None) -> Run:
+    """Run the coupled system; returns everything recorded at every communication point."""
+    if estimator_fmu is None or plant_fmu is None:
+        estimator_fmu, plant_fmu = ensure_fmus()
+    plant = Slave(plant_fmu, "plant")
+    plant.setup(0.0, {"scenario": config.scenario, "seed": config.seed, "noise": config.noise,
+                      **config.plant_parameters}, stop_time=config.duration)
+    estimators = {}
+    for name in config.filters:
+        slave = Slave(estimator_fmu, f"estimator_{name}")
+        slave.setup(0.0, {"filter": FILTERS.index(name) + 1, "seed": config.seed,
+                          **config.estimator_parameters}, stop_time=config.duration)
+        estimators[name] = slave
+    try:
+        return _loop(config, plant, estimators)
+    finally:
+        for slave in (plant, *estimators.values()):
+            slave.close()
+
+
+def _loop(config: CosimConfig, plant: Slave, estimators: dict[str, Slave]) -> Run:
+    n, h = config.steps, config.step
+    time = np.arange(n + 1) * h
+    plant_out = plant.block(PLANT_OUTPUTS)
+    outputs = np.empty((n + 1, len(PLANT_OUTPUTS)))
+    estimate = {name: np.empty((n + 1, len(ESTIMATE))) for name in estimators}
+    status = {name: np.empty(n + 1, dtype=np.int64) for name in estimators}
+    step_time = dict.fromkeys(estimators, 0.0)
+    inputs = {name: slave.block(SENSORS) for name, slave in estimators.items()}
+    results = {name: slave.block(ESTIMATE) for name, slave in estimators.items()}
+    status_vr = {name: [slave.reference("status")] for name, slave in estimators.items()}
+    sensors = slice(0, len(SENSORS))
+
+    plant.exit_initialization()
+    outputs[0] = plant_out.get()
+    for name, slave in estimators.items():
+        inputs[name].set(outputs[0, sensors])
+        slave.exit_initialization()
+
+    start = clock.perf_counter()
+    for k in range(n + 1):
+        if k > 0:
+            outputs[k] = plant_out.get()
+        for name, slave in estimators.items():
+            estimate[name][k] = results[name].get()
+            status[name][k] = slave.fmu.getInteger(status_vr[name])[0]
+        if k == n:
+            break
+        t = k * h
+        for name, slave in estimators.items():
+            inputs[name].set(outputs[k, sensors])
+            tic = clock.perf_counter()
+            slave.do_step(t, h)
+            step_time[name] += clock.perf_counter() - tic
+        plant.do_step(t, h)
+    wall = clock.perf_counter() - start
+
+    columns = dict(zip(PLANT_OUTPUTS, outputs.T, strict=True))
+    return Run(
+        time=time,
+        sensors=outputs[:, sensors].copy(),
+        truth={name: columns[name].copy() for name in TRUTH},
+        estimates={
+            name: Estimate(x=e[:, :6].copy(), std=e[:, 6:12].copy(), nis=e[:, 12].copy(),
+                           status=status[name], step_time=step_time[name] / max(n, 1))
+            for name, e in estimate.items()
+        },
+        wall_time=wall,
+    )

@@ -1,0 +1,258 @@
+"""Recorded sensor data: the CSV and BROAD HDF5 readers, replay through the FMU, BROAD metrics.
+
+CSV format (one header line of column names, comma separated, ``#`` lines ignored):
+
+=============================  ========  =====================================================
+column                         unit      meaning
+=============================  ========  =====================================================
+``time``                       s         sample time, strictly increasing
+``gyro_x, gyro_y, gyro_z``     rad/s     rate gyro, body axes
+``acc_x, acc_y, acc_z``        m/s2      accelerometer (specific force), body axes
+``mag_x, mag_y, mag_z``        uT        magnetometer, body axes
+``acc_valid, mag_valid``       0/1       optional: 0 skips that sensor's update
+``true_phi, ..., true_psi``    rad       optional truth: Euler angles 1-2-3 (ENU)
+``quat_w, ..., quat_z``        1         optional truth instead: unit quaternion rotating body
+                                         coordinates into ENU (as BROAD's ``opt_quat``)
+=============================  ========  =====================================================
+
+Empty cells and ``nan`` are allowed (missing samples): the estimator skips
+them and flags ``status`` bit 4. BROAD files (``*.hdf5``, see
+``../shared/data/broad/README.md``) are read with h5py.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import time as clock
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from estimator.model import D
+from estimator.rotations import euler_from_dcm
+
+from .fmu import Slave
+from .master import ESTIMATE, SENSORS, Estimate
+
+QUATERNION = ("quat_w", "quat_x", "quat_y", "quat_z")
+EULER = ("true_phi", "true_theta", "true_psi")
+
+
+class RecordingError(ValueError):
+    """A recording file cannot be read; the message says where and why."""
+
+
+@dataclass(frozen=True)
+class Recording:
+    """Sensor samples with optional truth.
+
+    Attributes
+    ----------
+    time : (N,) s.
+    sensors : (N, 9) gyro (rad/s), acc (m/s^2), mag (uT), body axes.
+    acc_valid, mag_valid : (N,) bool.
+    quaternion : (N, 4) true body-to-ENU quaternion [w, x, y, z] (NaN where unknown), or None.
+    scored : (N,) bool, the samples over which errors are scored.
+    name : where it came from.
+    """
+
+    time: np.ndarray
+    sensors: np.ndarray
+    acc_valid: np.ndarray
+    mag_valid: np.ndarray
+    quaternion: np.ndarray | None
+    scored: np.ndarray
+    name: str
+
+    @property
+    def true_euler(self) -> np.ndarray | None:
+        """(N, 3) true Euler angles 1-2-3 (rad; NaN where unknown), or None."""
+        if self.quaternion is None:
+            return None
+        return quaternion_to_euler(self.quaternion)
+
+    def slice(self, start: float, stop: float) -> Recording:
+        """The samples with ``start <= time - time[0] < stop``."""
+        t = self.time - self.time[0]
+        keep = (t >= start) & (t < stop)
+        if keep.sum() < 2:
+            raise RecordingError(f"{self.name}: fewer than 2 samples between {start} and {stop} s")
+        pick = lambda a: None if a is None else a[keep]  # noqa: E731
+        return Recording(self.time[keep], self.sensors[keep], self.acc_valid[keep],
+                         self.mag_valid[keep], pick(self.quaternion), self.scored[keep],
+                         self.name)
+
+
+def quaternion_to_euler(quaternion: np.ndarray) -> np.ndarray:
+    """Euler angles 1-2-3 (rad) of body-to-ENU unit quaternions [w, x, y, z]; NaN stays NaN."""
+    q = np.asarray(quaternion, dtype=float)
+    good = np.all(np.isfinite(q), axis=1) & (np.linalg.norm(q, axis=1) > 0)
+    euler = np.full((len(q), 3), np.nan)
+    if good.any():
+        body_to_ground = Rotation.from_quat(q[good][:, [1, 2, 3, 0]]).as_matrix()
+        euler[good] = euler_from_dcm(np.swapaxes(body_to_ground, 1, 2))
+    return euler
+
+
+def read(path: Path | str) -> Recording:
+    """Read a CSV or BROAD HDF5 recording (by extension)."""
+    path = Path(path)
+    if not path.is_file():
+        raise RecordingError(f"no such file: {path}")
+    if path.suffix.lower() in (".hdf5", ".h5"):
+        return read_broad(path)
+    return read_csv(path)
+
+
+def read_broad(path: Path) -> Recording:
+    """A BROAD trial: IMU samples, optical truth, and the ``movement`` samples scored."""
+    import h5py
+
+    try:
+        with h5py.File(path, "r") as file:
+            rate = float(file.attrs["sampling_rate"])
+            gyro, acc, mag = (np.asarray(file[k], float) for k in ("imu_gyr", "imu_acc", "imu_mag"))
+            quaternion = np.asarray(file["opt_quat"], float)
+            movement = np.asarray(file["movement"], bool)
+    except (OSError, KeyError) as error:
+        raise RecordingError(f"{path}: not a BROAD HDF5 file ({error})") from None
+    n = len(gyro)
+    return Recording(np.arange(n) / rate, np.hstack([gyro, acc, mag]), np.ones(n, bool),
+                     np.ones(n, bool), quaternion, movement, path.name)
+
+
+def _number(text: str, where: str) -> float:
+    text = text.strip()
+    if text == "" or text.lower() == "nan":
+        return math.nan
+    try:
+        return float(text)
+    except ValueError:
+        raise RecordingError(f"{where}: {text!r} is not a number") from None
+
+
+def read_csv(path: Path) -> Recording:
+    """A recording in the CSV format of this module's docstring."""
+    with open(path, newline="") as stream:
+        lines = [(i + 1, line) for i, line in enumerate(stream) if not line.startswith("#")]
+    if not lines:
+        raise RecordingError(f"{path}: empty file")
+    header = [name.strip() for name in next(csv.reader([lines[0][1]]))]
+    missing = [name for name in ("time", *SENSORS) if name not in header]
+    if missing:
+        raise RecordingError(f"{path}: missing column(s) {', '.join(missing)}")
+    rows = []
+    for number, row in zip((n for n, _ in lines[1:]), csv.reader(text for _, text in lines[1:]),
+                           strict=True):
+        if not row:
+            continue
+        if len(row) != len(header):
+            raise RecordingError(f"{path}, line {number}: {len(row)} values for "
+                                 f"{len(header)} columns")
+        rows.append([_number(value, f"{path}, line {number}") for value in row])
+    if len(rows) < 2:
+        raise RecordingError(f"{path}: fewer than 2 samples")
+    table = dict(zip(header, np.array(rows).T, strict=True))
+    time = table["time"]
+    if not (np.all(np.isfinite(time)) and np.all(np.diff(time) > 0)):
+        raise RecordingError(f"{path}: time must be finite and strictly increasing")
+    n = len(time)
+    valid = {k: (table[k] != 0) if k in table else np.ones(n, bool)
+             for k in ("acc_valid", "mag_valid")}
+    if all(k in table for k in QUATERNION):
+        quaternion = np.column_stack([table[k] for k in QUATERNION])
+    elif all(k in table for k in EULER):
+        euler = np.column_stack([table[k] for k in EULER])
+        quaternion = _euler_to_quaternion(euler)
+    else:
+        quaternion = None
+    return Recording(time, np.column_stack([table[k] for k in SENSORS]), valid["acc_valid"],
+                     valid["mag_valid"], quaternion, np.ones(n, bool), path.name)
+
+
+def _euler_to_quaternion(euler: np.ndarray) -> np.ndarray:
+    good = np.all(np.isfinite(euler), axis=1)
+    quaternion = np.full((len(euler), 4), np.nan)
+    if good.any():
+        body_to_ground = np.swapaxes(D(euler[good]), -1, -2)
+        quaternion[good] = Rotation.from_matrix(body_to_ground).as_quat()[:, [3, 0, 1, 2]]
+    return quaternion
+
+
+def replay(recording: Recording, estimator_fmu: Path, parameters: dict[str, Any],
+           instance: str = "replay") -> Estimate:
+    """Run the estimator FMU over ``recording``; row ``i`` is the estimate at ``time[i]``."""
+    slave = Slave(estimator_fmu, instance)
+    try:
+        slave.setup(float(recording.time[0]), parameters)
+        inputs, outputs = slave.block(SENSORS), slave.block(ESTIMATE)
+        status_vr = [slave.reference("status")]
+        flags = [slave.reference("acc_valid"), slave.reference("mag_valid")]
+        n = len(recording.time)
+        values = np.empty((n, len(ESTIMATE)))
+        status = np.empty(n, dtype=np.int64)
+        inputs.set(recording.sensors[0])
+        slave.fmu.setBoolean(flags, [bool(recording.acc_valid[0]), bool(recording.mag_valid[0])])
+        slave.exit_initialization()
+        elapsed = 0.0
+        for i in range(n):
+            values[i] = outputs.get()
+            status[i] = slave.fmu.getInteger(status_vr)[0]
+            if i == n - 1:
+                break
+            inputs.set(recording.sensors[i])
+            slave.fmu.setBoolean(flags, [bool(recording.acc_valid[i]),
+                                         bool(recording.mag_valid[i])])
+            tic = clock.perf_counter()
+            slave.do_step(float(recording.time[i]), float(recording.time[i + 1] -
+                                                         recording.time[i]))
+            elapsed += clock.perf_counter() - tic
+    finally:
+        slave.close()
+    return Estimate(x=values[:, :6], std=values[:, 6:12], nis=values[:, 12], status=status,
+                    step_time=elapsed / max(n - 1, 1))
+
+
+def broad_errors(euler: np.ndarray, quaternion: np.ndarray,
+                 scored: np.ndarray) -> dict[str, float]:
+    """BROAD's metrics (deg RMSE): total, heading and inclination error.
+
+    ``q_err = q_est * conj(q_true)`` with both body-to-ENU; total ``2 acos|w|``,
+    heading ``2 atan|z / w|``, inclination ``2 acos sqrt(w^2 + z^2)``, over the
+    ``scored`` samples with finite truth.
+    """
+    good = scored & np.all(np.isfinite(quaternion), axis=1) & np.all(np.isfinite(euler), axis=1)
+    if not good.any():
+        raise RecordingError("no scored sample has a finite truth")
+    estimated = Rotation.from_matrix(np.swapaxes(D(euler[good]), -1, -2))
+    true = Rotation.from_quat(quaternion[good][:, [1, 2, 3, 0]])
+    x, y, z, w = (estimated * true.inv()).as_quat().T
+    w = np.abs(w)
+    z = np.abs(z)
+    total = 2 * np.arccos(np.clip(w, 0, 1))
+    heading = 2 * np.arctan2(z, w)
+    inclination = 2 * np.arccos(np.clip(np.sqrt(w**2 + z**2), 0, 1))
+    rms = lambda e: float(np.degrees(np.sqrt(np.mean(e**2))))  # noqa: E731
+    return {"total": rms(total), "heading": rms(heading), "inclination": rms(inclination)}
+
+
+def write_replay_csv(recording: Recording, estimates: dict[str, Estimate], path: Path) -> None:
+    """The replay as CSV: ``time``, the inputs, the truth if any, then per filter its outputs.
+
+    Estimator columns are prefixed by the filter (``ekf.phi``, ``ekf.status``).
+    """
+    names = ["time", *SENSORS]
+    columns = [recording.time, *recording.sensors.T]
+    if recording.quaternion is not None:
+        names += list(EULER)
+        columns += list(recording.true_euler.T)
+    for name, estimate in estimates.items():
+        names += [f"{name}.{n}" for n in (*ESTIMATE, "status")]
+        columns += [*estimate.x.T, *estimate.std.T, estimate.nis, estimate.status]
+    fmt = ["%d" if n.endswith(".status") else "%.17g" for n in names]
+    np.savetxt(path, np.column_stack(columns), delimiter=",", header=",".join(names),
+               comments="", fmt=fmt)

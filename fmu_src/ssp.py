@@ -1,0 +1,79 @@
+"""``DroneAttitude.ssp``: the plant and the estimator FMUs coupled, as an SSP 1.0 package.
+
+The system has two components, ``plant`` (DronePlant.fmu) and ``estimator``
+(AttitudeEstimator.fmu), and the nine connections of INTERFACE.md's
+"Coupling" (``gyro_*``, ``acc_*``, ``mag_*``). The connectors are the
+connected inputs and all outputs, each with its unit, so SSP tools (and
+``fmpy.ssp.simulate_ssp``) can load and record the system as it is; the
+``acc_valid``/``mag_valid`` inputs keep their default (true).
+"""
+
+from __future__ import annotations
+
+import zipfile
+from pathlib import Path
+from xml.etree.ElementTree import Element, SubElement, tostring
+
+from .fmu_support import UNITS
+
+SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
+SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
+SENSORS = [f"{sensor}_{axis}" for sensor in ("gyro", "acc", "mag") for axis in "xyz"]
+_FIXED_TIME = (2020, 1, 1, 0, 0, 0)
+
+
+def _connectors(component: Element, description: Element) -> set[str]:
+    """Declare the inputs and outputs of an FMU's model description on ``component``."""
+    connectors = SubElement(component, f"{{{SSD}}}Connectors")
+    units = set()
+    for variable in description.find("ModelVariables"):
+        kind = variable.get("causality")
+        # Unconnected inputs stay out: fmpy.ssp would feed them 0 (acc_valid = false).
+        if not (kind == "output" or (kind == "input" and variable.get("name") in SENSORS)):
+            continue
+        connector = SubElement(connectors, f"{{{SSD}}}Connector", name=variable.get("name"),
+                               kind=kind, description=variable.get("description"))
+        (value,) = list(variable)
+        attributes = {"unit": value.get("unit")} if value.get("unit") else {}
+        units.update(attributes.values())
+        SubElement(connector, f"{{{SSC}}}{value.tag}", attributes)
+    return units
+
+
+def write_ssp(estimator_fmu: Path, plant_fmu: Path, target: Path,
+              stop_time: float = 60.0) -> Path:
+    """Write the SSP with both FMUs inside, to ``target``."""
+    from xml.etree import ElementTree
+
+    root = Element(f"{{{SSD}}}SystemStructureDescription", name="DroneAttitude", version="1.0")
+    system = SubElement(root, f"{{{SSD}}}System", name="DroneAttitude",
+                        description="Quadcopter plant feeding the attitude estimator")
+    elements = SubElement(system, f"{{{SSD}}}Elements")
+    units: set[str] = set()
+    for name, fmu in (("plant", plant_fmu), ("estimator", estimator_fmu)):
+        with zipfile.ZipFile(fmu) as archive:
+            description = ElementTree.fromstring(archive.read("modelDescription.xml"))
+        component = SubElement(elements, f"{{{SSD}}}Component", name=name,
+                               source=f"resources/{fmu.name}",
+                               type="application/x-fmu-sharedlibrary")
+        units |= _connectors(component, description)
+    connections = SubElement(system, f"{{{SSD}}}Connections")
+    for signal in SENSORS:
+        SubElement(connections, f"{{{SSD}}}Connection", startElement="plant",
+                   startConnector=signal, endElement="estimator", endConnector=signal)
+    unit_definitions = SubElement(root, f"{{{SSD}}}Units")
+    for unit in sorted(units):
+        node = SubElement(unit_definitions, f"{{{SSC}}}Unit", name=unit)
+        SubElement(node, f"{{{SSC}}}BaseUnit", UNITS[unit])
+    SubElement(root, f"{{{SSD}}}DefaultExperiment", startTime="0", stopTime=str(stop_time))
+    ElementTree.register_namespace("ssd", SSD)
+    ElementTree.register_namespace("ssc", SSC)
+    xml = b'<?xml version="1.0" encoding="UTF-8"?>\n' + tostring(root)
+    with zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as archive:
+        for name, data in (("SystemStructure.ssd", xml),
+                           (f"resources/{plant_fmu.name}", plant_fmu.read_bytes()),
+                           (f"resources/{estimator_fmu.name}", estimator_fmu.read_bytes())):
+            info = zipfile.ZipInfo(name, date_time=_FIXED_TIME)
+            info.compress_type = zipfile.ZIP_DEFLATED
+            archive.writestr(info, data)
+    return target

@@ -1,0 +1,121 @@
+"""The ``attitude-fmu`` command line, end to end (each command in its own process)."""
+
+from __future__ import annotations
+
+import csv
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from truth import generate
+
+BROAD = Path(__file__).resolve().parents[2] / "shared" / "data" / "broad"
+TRIALS = sorted(BROAD.glob("*.hdf5")) if BROAD.is_dir() else []
+
+
+def cli(*args: str, timeout: float = 600) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "cosim.cli", *map(str, args)],
+                          capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.fixture(scope="module")
+def fmu_dir(fmus) -> Path:
+    return fmus["AttitudeEstimator"].parent
+
+
+def test_run_all_filters_writes_csv_plots_and_meets_the_error_bound(fmu_dir, tmp_path):
+    result = cli("run", "--duration", 15, "--filter", "all", "--out", tmp_path,
+                 "--fmu-dir", fmu_dir)
+    assert result.returncode == 0, result.stderr
+    assert "att RMSE deg" in result.stdout
+    for name in ("cosim.csv", "summary.csv", "euler.png", "errors.png", "bias.png", "nis.png"):
+        assert (tmp_path / name).stat().st_size > 200, name
+    with open(tmp_path / "summary.csv") as stream:
+        summaries = {row["filter"]: row for row in csv.DictReader(stream)}
+    assert set(summaries) == {"ekf", "ukf", "enkf"}
+    for name, row in summaries.items():
+        # Scenario 1, 15 s, seed 0; the errors after the 5 s warm-up.
+        assert float(row["rmse_total"]) < 3.0, (name, row)
+        assert float(row["rmse_bias"]) < 0.5, (name, row)
+    data = np.genfromtxt(tmp_path / "cosim.csv", delimiter=",", names=True, deletechars="")
+    assert data.dtype.names[0] == "time" and len(data) == 1501
+    np.testing.assert_allclose(np.diff(data["time"]), 0.01, atol=1e-12)
+    assert "ekf.phi" in data.dtype.names and "enkf.status" in data.dtype.names
+
+
+def test_replay_of_a_csv_recording_with_truth(fmu_dir, tmp_path):
+    truth = generate(seed=8, duration=10.0, dt=0.01)
+    path = tmp_path / "flight.csv"
+    header = ["time", *(f"{s}_{a}" for s in ("gyro", "acc", "mag") for a in "xyz"),
+              "true_phi", "true_theta", "true_psi"]
+    table = np.column_stack([truth.time, truth.gyro, truth.acc, truth.mag, truth.euler])
+    np.savetxt(path, table, delimiter=",", header=",".join(header), comments="")
+    result = cli("replay", path, "--mag-ref", 0, 20, -45, "--out", tmp_path, "--no-plots",
+                 "--fmu-dir", fmu_dir)
+    assert result.returncode == 0, result.stderr
+    total = float(result.stdout.split("RMSE total ")[1].split()[0])
+    assert total < 0.5, result.stdout
+    assert (tmp_path / "replay_flight.csv").exists()
+
+
+@pytest.mark.skipif(not TRIALS, reason=f"BROAD recordings not found in {BROAD}")
+@pytest.mark.parametrize("trial", TRIALS, ids=lambda p: p.stem)
+def test_replay_of_a_broad_slice_prints_its_metrics(fmu_dir, tmp_path, trial):
+    # The first 45 s: the device at rest, then the start of the scored movement.
+    result = cli("replay", trial, "--stop", 45, "--out", tmp_path, "--no-plots",
+                 "--fmu-dir", fmu_dir)
+    assert result.returncode == 0, result.stderr
+    line = result.stdout.split("RMSE total ")[1]
+    total = float(line.split()[0])
+    heading = float(line.split("heading ")[1].split()[0])
+    inclination = float(line.split("inclination ")[1].split()[0])
+    assert 0 < inclination <= total and 0 < heading <= total
+    # A short slice, defaults tuned for drones, not for this IMU: a loose bound.
+    assert total < 15.0, result.stdout
+
+
+@pytest.mark.parametrize("args, says", [
+    (("run", "--filter", "kalman"), "invalid choice"),
+    (("run", "--duration", "-3"), "must be a finite number > 0"),
+    (("run", "--scenario", "99"), "invalid choice"),
+    (("run", "--set", "no_such_parameter=1", "--duration", "1"), "no_such_parameter"),
+    (("run", "--set", "acc_noise_std=-1", "--duration", "1"), "acc_noise_std must be"),
+    (("replay", "/no/such/file.csv"), "no such file"),
+    (("montecarlo", "--runs", "0"), "runs must be >= 1"),
+])
+def test_bad_input_exits_nonzero_with_a_message_and_no_traceback(fmu_dir, tmp_path, args,
+                                                                 says):
+    result = cli(*args, "--out", tmp_path, "--fmu-dir", fmu_dir)
+    assert result.returncode != 0
+    assert "Traceback" not in result.stderr
+    assert says in result.stderr.strip().splitlines()[-1], result.stderr
+
+
+@pytest.mark.parametrize("content, says", [
+    ("time,gyro_x\n0,1\n", "missing column"),
+    ("time,gyro_x,gyro_y,gyro_z,acc_x,acc_y,acc_z,mag_x,mag_y,mag_z\n0,0,0,0,0,0,9.8,0,20,-45\n"
+     "0.01,0,0,zero,0,0,9.8,0,20,-45\n", "line 3: 'zero' is not a number"),
+    ("time,gyro_x,gyro_y,gyro_z,acc_x,acc_y,acc_z,mag_x,mag_y,mag_z\n0,0,0,0,0,0,9.8,0,20,-45\n"
+     "0,0,0,0,0,0,9.8,0,20,-45\n", "strictly increasing"),
+])
+def test_malformed_csv_is_refused_with_a_message(fmu_dir, tmp_path, content, says):
+    path = tmp_path / "bad.csv"
+    path.write_text(content)
+    result = cli("replay", path, "--out", tmp_path, "--fmu-dir", fmu_dir)
+    assert result.returncode == 2
+    assert "Traceback" not in result.stderr
+    assert says in result.stderr, result.stderr
+
+
+def test_every_command_has_help():
+    for command in ("run", "replay", "montecarlo", "build", "validate"):
+        result = cli(command, "--help")
+        assert result.returncode == 0 and "usage: attitude-fmu" in result.stdout, command
+
+
+def test_validate_reports_no_problems(fmu_dir):
+    result = cli("validate", "--fmu-dir", fmu_dir)
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert result.stdout.count("no problems") == 2

@@ -1,0 +1,42 @@
+"""Monte Carlo campaigns: local processes and a Dask cluster give the same, seeded, results."""
+
+from __future__ import annotations
+
+import pytest
+
+from cosim.master import CosimConfig
+from cosim.montecarlo import campaign, format_campaign, summarize_campaign
+
+CONFIG = CosimConfig(scenario=3, filters=("ekf", "enkf"), duration=6.0, seed=10)
+
+
+@pytest.fixture(scope="module")
+def local(fmus):
+    return campaign(CONFIG, 3, fmus["AttitudeEstimator"], fmus["DronePlant"], workers=2)
+
+
+def test_local_campaign_is_seeded_and_summarised(local):
+    assert [r["seed"] for r in local] == [10, 11, 12]
+    totals = [r["summaries"]["ekf"]["rmse_total"] for r in local]
+    assert len(set(totals)) == 3  # different seeds, different flights
+    summary = summarize_campaign(local)
+    assert set(summary) == {"ekf", "enkf"}
+    lo, hi = summary["ekf"].nees_bounds
+    assert lo < 6 < hi
+    assert summary["ekf"].rmse_mean < 2.0  # hover in wind: a stated loose bound (deg)
+    assert "95% bounds" in format_campaign(summary)
+
+
+def test_dask_cluster_gives_the_local_result(fmus, local):
+    distributed = pytest.importorskip("dask.distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster, \
+            distributed.Client(cluster) as client:
+        remote = campaign(CONFIG, 3, fmus["AttitudeEstimator"], fmus["DronePlant"],
+                          scheduler=client)
+    for a, b in zip(local, remote, strict=True):
+        assert a["seed"] == b["seed"]
+        for name in ("ekf", "enkf"):
+            ra, rb = a["summaries"][name], b["summaries"][name]
+            assert {k: v for k, v in ra.items() if k != "step_us"} == \
+                {k: v for k, v in rb.items() if k != "step_us"}

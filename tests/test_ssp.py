@@ -1,0 +1,33 @@
+"""``DroneAttitude.ssp`` simulated by ``fmpy.ssp.simulate_ssp`` agrees with the master.
+
+fmpy's SSP loop differs from the master in two documented ways: it feeds the
+estimator zeros in its first step (connector start values; the estimator
+skips the unusable accelerometer and magnetometer and aligns one sample
+later), and it stores the outputs after the step from ``t`` in the row of
+``t``. So its row ``k`` is compared with the master's row ``k + 1``: the
+plant identically, the estimator once the one-sample difference has decayed.
+"""
+
+from __future__ import annotations
+
+import fmu_checks
+import numpy as np
+
+DURATION = 12.0
+
+
+def test_ssp_result_matches_the_master(fmus, isolated):
+    ssp = fmus["AttitudeEstimator"].parent / "DroneAttitude.ssp"
+    names = ["time", "plant.true_psi", "plant.gyro_z", "estimator.phi", "estimator.theta",
+             "estimator.psi", "estimator.bias_z"]
+    result = isolated(fmu_checks.ssp_run, ssp, DURATION, names)
+    master = isolated(fmu_checks.master_run, fmus["AttitudeEstimator"], fmus["DronePlant"],
+                      DURATION)
+    n = min(len(result["time"]), len(master["time"]) - 1)  # fmpy may add one step (round-off)
+    np.testing.assert_allclose(result["time"][:n], master["time"][:n], atol=1e-9)
+    np.testing.assert_array_equal(result["plant.true_psi"][:n], master["true_psi"][1:n + 1])
+    estimate = np.column_stack([result[f"estimator.{k}"][:n] for k in ("phi", "theta", "psi")])
+    difference = np.abs(estimate - master["x"][1:n + 1, :3])
+    time = result["time"][:n]
+    assert difference[time >= 10.0].max() < 1e-3, difference[time >= 10.0].max()
+    assert difference[time < 0.5].max() > 1e-4  # the first steps do differ
