@@ -9,6 +9,8 @@ A filter holds its estimate at the time of the last operation and offers:
   longer than ``max_substep``;
 - ``innovation(y, rows)`` and ``correct(innovation)``: the measurement update,
   split so that the caller can gate the innovation in between;
+  ``innovation_of(measurement)`` does the same for a pseudo-measurement with
+  its own ``h`` (the heading-only magnetometer update);
 - ``mean``, ``covariance``: the estimate (Euler angles in the canonical ranges);
 - ``get_state()`` / ``set_state()``: everything the filter remembers, as a
   JSON-serialisable dict (the FMU's ``getFMUstate`` uses this).
@@ -18,13 +20,36 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
 from .innovation import Innovation
 from .model import AttitudeModel
 from .rotations import canonical_euler
+
+
+class Measurement(Protocol):
+    """A measurement other than the sensor rows of ``model.h`` (see ``model.HeadingMeasurement``).
+
+    ``rows`` labels its rows (indices of ``y = [acc/g; mag/|m_g|]`` it stands for),
+    ``y`` the measured values, ``R`` their noise covariance, ``h(x)`` the prediction
+    for one state or a stack (shape ``(..., len(rows))``), ``h_and_H(x)`` the
+    prediction and Jacobian at one state.
+    """
+
+    rows: np.ndarray
+
+    @property
+    def y(self) -> np.ndarray: ...
+
+    @property
+    def R(self) -> np.ndarray: ...
+
+    def h(self, x: np.ndarray) -> np.ndarray: ...
+
+    def h_and_H(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]: ...
+
 
 #: Jacobian of the Euler branch switch (phi + pi, pi - theta, psi + pi) on the full state.
 BRANCH_SWITCH = np.diag([1.0, -1.0, 1.0, 1.0, 1.0, 1.0])
@@ -69,6 +94,10 @@ class AttitudeFilter(ABC):
     @abstractmethod
     def innovation(self, y: np.ndarray, rows: np.ndarray) -> Innovation:
         """Predict the rows ``rows`` of the measurement ``y``."""
+
+    @abstractmethod
+    def innovation_of(self, measurement: Measurement) -> Innovation:
+        """Predict a scalar or vector pseudo-measurement (e.g. ``model.HeadingMeasurement``)."""
 
     @abstractmethod
     def correct(self, innovation: Innovation) -> None:

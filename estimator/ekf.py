@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .base import GaussianFilter, substeps, symmetrize
+from .base import GaussianFilter, Measurement, substeps, symmetrize
 from .innovation import Innovation
 from .model import held_rate_transition
 from .rotations import so3_exp
@@ -42,6 +42,14 @@ class CDEKF(GaussianFilter):
         R = self.model.R_rows(rows)
         Pxy = self.P @ H.T
         return Innovation(rows=rows, y=y[rows], y_hat=y_hat[rows], S=H @ Pxy + R, Pxy=Pxy, R=R, H=H)
+
+    def innovation_of(self, measurement: Measurement) -> Innovation:
+        y_hat, H = measurement.h_and_H(self.x)
+        R = measurement.R
+        Pxy = self.P @ H.T
+        return Innovation(
+            rows=measurement.rows, y=measurement.y, y_hat=y_hat, S=H @ Pxy + R, Pxy=Pxy, R=R, H=H
+        )
 
     def _posterior_covariance(self, K: np.ndarray, innovation: Innovation) -> np.ndarray:
         """Joseph form ``(I - K H) P (I - K H)' + K R K'``."""

@@ -34,7 +34,7 @@ from typing import Any
 
 import numpy as np
 
-from .base import AttitudeFilter, substeps
+from .base import AttitudeFilter, Measurement, substeps
 from .innovation import Innovation
 from .model import AttitudeModel, rotate_attitude
 from .rotations import canonical_euler, other_branch, so3_exp, wrap_angle
@@ -88,13 +88,22 @@ class CDEnKF(AttitudeFilter):
         self._normalize()
 
     def innovation(self, y: np.ndarray, rows: np.ndarray) -> Innovation:
-        Y = self.model.h(self.X)[:, rows]
+        return self._ensemble(self.model.h(self.X)[:, rows], y[rows], rows,
+                              self.model.R_rows(rows))
+
+    def innovation_of(self, measurement: Measurement) -> Innovation:
+        return self._ensemble(measurement.h(self.X), measurement.y, measurement.rows,
+                              measurement.R)
+
+    def _ensemble(
+        self, Y: np.ndarray, y: np.ndarray, rows: np.ndarray, R: np.ndarray
+    ) -> Innovation:
+        """Ensemble statistics of the members' predicted measurements ``Y``."""
         y_hat = Y.mean(axis=0)
         dX, dY = self.X - self.X.mean(axis=0), Y - y_hat
         scale = 1.0 / (self.ensemble_size - 1)
-        R = self.model.R_rows(rows)
         return Innovation(
-            rows=rows, y=y[rows], y_hat=y_hat, S=scale * dY.T @ dY + R,
+            rows=rows, y=y, y_hat=y_hat, S=scale * dY.T @ dY + R,
             Pxy=scale * dX.T @ dY, R=R, Y=Y,
         )
 

@@ -81,6 +81,19 @@ class Innovation:
             Y=None if self.Y is None else self.Y[:, idx],
         )
 
+    def inflated(self, factor: np.ndarray) -> Innovation:
+        """The same innovation with the noise of each row scaled by ``factor`` (>= 1, per row).
+
+        ``R -> F R F`` with ``F = diag(sqrt(factor))`` and ``S`` changed by the same
+        amount: what the filter would have predicted with a noisier sensor.
+        """
+        scale = np.sqrt(np.asarray(factor, dtype=float))
+        R = self.R * np.outer(scale, scale)
+        return Innovation(
+            rows=self.rows, y=self.y, y_hat=self.y_hat, S=self.S + (R - self.R),
+            Pxy=self.Pxy, R=R, H=self.H, Y=self.Y,
+        )
+
     def gain(self) -> np.ndarray:
         """Kalman gain ``K = Pxy S^-1`` (solved, not inverted)."""
         return self._solved[:, :-1].T

@@ -16,6 +16,9 @@ does with the samples at ``t``:
 The returned ``Output`` is therefore the estimate at ``t + dt`` given the
 samples up to ``t``. Unusable samples are skipped and flagged in ``status``;
 nothing non-finite ever reaches the filter.
+
+The sensor tests before each update (gates, norm and dip checks) are in
+``gating.py``.
 """
 
 from __future__ import annotations
@@ -30,8 +33,9 @@ from .alignment import reference_from_data, triad
 from .base import AttitudeFilter
 from .ekf import CDEKF
 from .enkf import CDEnKF
+from .gating import SensorGates, inflate
 from .innovation import ACC_ROWS, MAG_ROWS
-from .model import AttitudeModel
+from .model import AttitudeModel, HeadingMeasurement
 from .params import EstimatorParams
 from .status import Status
 from .ukf import CDUKF
@@ -123,6 +127,7 @@ class Estimator:
         self._needs_reference = p.mag_ref_from_data
         self._u_prev: np.ndarray | None = None
         self._dt_prev = 0.0
+        self.gates = SensorGates(p)
         self.output = self._output(0.0, Status(0))
 
     def _initial_state(self, attitude: np.ndarray) -> np.ndarray:
@@ -201,7 +206,8 @@ class Estimator:
         if not status & Status.REINITIALIZED:
             if mag_ok and self._needs_reference:
                 mag_ok, status = False, status | Status.MAG_REJECTED
-            nis = self._update(acc, mag, acc_ok, mag_ok)
+            nis, gate_status = self._update(acc, mag, acc_ok, mag_ok, dt)
+            status |= gate_status
             if self._u_prev is not None:
                 rotation = -(u - self._u_prev) * (self._dt_prev / 2.0)
 
@@ -210,13 +216,55 @@ class Estimator:
         self.output = self._output(nis, status)
         return self.output
 
-    def _update(self, acc: np.ndarray, mag: np.ndarray, acc_ok: bool, mag_ok: bool) -> float:
+    def _update(
+        self, acc: np.ndarray, mag: np.ndarray, acc_ok: bool, mag_ok: bool, dt: float
+    ) -> tuple[float, Status]:
+        """Test the samples, update with those that pass; returns the NIS and the status bits."""
+        p, model = self.params, self.filter.model
+        status = Status(0)
+        if acc_ok and not self.gates.acc_plausible(acc):
+            acc_ok, status = False, status | Status.ACC_REJECTED
+        heading = None
+        if mag_ok and not self.gates.mag_plausible(mag, self.filter):
+            mag_ok, status = False, status | Status.MAG_REJECTED
+        if mag_ok and p.mag_heading_only:
+            heading = HeadingMeasurement.from_sample(model, self.filter.mean[:3], mag)
+            mag_ok = False
+            if heading is None:
+                status |= Status.MAG_REJECTED
         rows = np.concatenate([ACC_ROWS if acc_ok else [], MAG_ROWS if mag_ok else []]).astype(int)
-        if len(rows) == 0:
-            return 0.0
-        innovation = self.filter.innovation(self.filter.model.measurement(acc, mag), rows)
-        self.filter.correct(innovation)
-        return innovation.nis
+        nis = 0.0
+        if len(rows):
+            innovation = self.filter.innovation(model.measurement(acc, mag), rows)
+            blocks = [("acc", ACC_ROWS, p.acc_gate, Status.ACC_REJECTED)] if acc_ok else []
+            if mag_ok:
+                blocks.append(("mag", MAG_ROWS, p.mag_gate, Status.MAG_REJECTED))
+            keep = np.ones(len(rows), bool)
+            factor = np.ones(len(rows))
+            if acc_ok and p.acc_adapt_time > 0:
+                factor[np.isin(rows, ACC_ROWS)] = self.gates.acc_noise_factor(innovation, dt)
+                innovation = inflate(innovation, factor)
+            for sensor, sensor_rows, gate, bit in blocks:
+                in_block = np.isin(rows, sensor_rows)
+                used, inflation = self.gates.test(sensor, innovation.block_nis(sensor_rows), gate,
+                                                  dt)
+                keep &= ~in_block | used
+                factor[in_block] = inflation
+                status |= Status(0) if used else bit
+            if keep.any():
+                innovation = inflate(innovation.select(keep), factor[keep])
+                self.filter.correct(innovation)
+                nis += innovation.nis
+        if heading is not None:
+            innovation = self.filter.innovation_of(heading)
+            used, inflation = self.gates.test("mag", innovation.nis, p.mag_gate, dt)
+            if used:
+                innovation = inflate(innovation, np.array([inflation]))
+                self.filter.correct(innovation)
+                nis += innovation.nis
+            else:
+                status |= Status.MAG_REJECTED
+        return nis, status
 
     def _output(self, nis: float, status: Status) -> Output:
         x = self.filter.mean.copy()
@@ -233,6 +281,7 @@ class Estimator:
             "needs_reference": self._needs_reference,
             "u_prev": None if self._u_prev is None else self._u_prev.tolist(),
             "dt_prev": self._dt_prev,
+            "gates": self.gates.get_state(),
             "output": {
                 "x": self.output.x.tolist(), "P": self.output.P.tolist(),
                 "nis": self.output.nis, "status": self.output.status,
@@ -247,6 +296,7 @@ class Estimator:
         self._needs_reference = state["needs_reference"]
         self._u_prev = None if state["u_prev"] is None else np.array(state["u_prev"])
         self._dt_prev = state["dt_prev"]
+        self.gates.set_state(state["gates"])
         out = state["output"]
         self.output = Output(
             x=np.array(out["x"]), P=np.array(out["P"]), nis=out["nis"], status=out["status"]

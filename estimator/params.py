@@ -19,6 +19,12 @@ FILTERS = ("ekf", "ukf", "enkf")
 # 1e-6 rad/s per sample at 100 Hz = 1e-5 rad/s^2/sqrt(Hz).
 DEFAULT_MAG_REF = (0.0, 20.0, -45.0)
 
+# Chi-square quantiles (scipy.stats.chi2.ppf, written out: the package imports only numpy).
+CHI2_999_1DOF = 10.827566170662733
+"""``chi2.ppf(0.999, 1)``: 0.1% of consistent one-row innovations exceed it."""
+CHI2_999_3DOF = 16.26623619623813
+"""``chi2.ppf(0.999, 3)``: 0.1% of consistent three-row innovations exceed it."""
+
 
 class ParameterError(ValueError):
     """An estimator parameter is outside its valid range.
@@ -56,6 +62,27 @@ class EstimatorParams:
     ensemble_size : CDEnKF members.
     seed : seed of the CDEnKF's random generator.
     ukf_alpha, ukf_beta, ukf_kappa : unscented transform scaling (Wan & van der Merwe).
+    acc_gate : chi-square threshold (3 dof) on the NIS of the accelerometer rows;
+        a sample above it is not used (``Status.ACC_REJECTED``). 0 disables.
+    acc_norm_tolerance : m/s^2; a sample whose norm differs from ``g`` by more
+        is not used (the vehicle accelerates). 0 disables.
+    acc_adapt_time : s, time constant of the estimate of the accelerometer's excess
+        noise (the vehicle's acceleration), taken from the innovations and added to
+        ``acc_noise_std^2`` (the gate applies to the inflated noise). 0 disables.
+    mag_gate : chi-square threshold on the NIS of the magnetometer update
+        (3 dof; with ``mag_heading_only`` the update has 1 dof, and
+        ``CHI2_999_1DOF`` is the matching value). 0 disables.
+    mag_norm_tolerance : fraction; a sample whose norm differs from ``|m_g|``
+        by more than this fraction of ``|m_g|`` is not used. 0 disables.
+    mag_dip_tolerance : rad; a sample whose angle to the estimated vertical
+        differs from that of ``m_g`` by more is not used. 0 disables.
+    mag_heading_only : the magnetometer corrects only the heading (the rotation
+        about the vertical), never roll and pitch.
+    gate_timeout : s; after a sensor has been gated out by its chi-square test
+        for this long without a break, its samples are used again with their
+        noise inflated until the NIS equals the gate (a bounded correction), so
+        a filter that went wrong cannot lock its sensors out for ever. 0 makes
+        every gate soft (always inflate, never reject).
     """
 
     filter: str = "ekf"
@@ -77,6 +104,21 @@ class EstimatorParams:
     ukf_alpha: float = 1.0
     ukf_beta: float = 2.0
     ukf_kappa: float = 0.0
+    acc_gate: float = CHI2_999_3DOF
+    acc_norm_tolerance: float = 1.0
+    acc_adapt_time: float = 0.3
+    mag_gate: float = CHI2_999_3DOF
+    mag_norm_tolerance: float = 0.1
+    mag_dip_tolerance: float = math.radians(5.0)
+    mag_heading_only: bool = False
+    gate_timeout: float = 1.0
+
+    def gating_disabled(self) -> EstimatorParams:
+        """A copy with every sensor test off: the plain filter of ``PROBLEM.md``."""
+        return self.replace(
+            acc_gate=0.0, acc_norm_tolerance=0.0, acc_adapt_time=0.0, mag_gate=0.0,
+            mag_norm_tolerance=0.0, mag_dip_tolerance=0.0, mag_heading_only=False,
+        )
 
     def __post_init__(self) -> None:
         _validate(self)
@@ -147,6 +189,17 @@ def _validate(p: EstimatorParams) -> None:
         raise ParameterError("ukf_beta", "a finite number >= 0", p.ukf_beta)
     if not (_finite(p.ukf_kappa) and p.ukf_kappa > -6):
         raise ParameterError("ukf_kappa", "a finite number > -6 (n + kappa > 0)", p.ukf_kappa)
-    for name in ("mag_ref_from_data", "init_from_data"):
+    for name in (
+        "acc_gate", "acc_norm_tolerance", "acc_adapt_time", "mag_gate", "mag_norm_tolerance"
+    ):
+        value = getattr(p, name)
+        if not (_finite(value) and value >= 0):
+            raise ParameterError(name, "a finite number >= 0 (0 disables)", value)
+    if not (_finite(p.gate_timeout) and p.gate_timeout >= 0):
+        raise ParameterError("gate_timeout", "a finite number >= 0 s", p.gate_timeout)
+    if not (_finite(p.mag_dip_tolerance) and 0 <= p.mag_dip_tolerance <= math.pi / 2):
+        raise ParameterError("mag_dip_tolerance", "in [0, pi/2] rad (0 disables)",
+                             p.mag_dip_tolerance)
+    for name in ("mag_ref_from_data", "init_from_data", "mag_heading_only"):
         if not isinstance(getattr(p, name), bool):
             raise ParameterError(name, "True or False", getattr(p, name))

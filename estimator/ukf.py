@@ -19,9 +19,11 @@ Scaled unscented transform (Wan & van der Merwe 2000), ``n = 6``:
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
-from .base import GaussianFilter, substeps, symmetrize
+from .base import GaussianFilter, Measurement, substeps, symmetrize
 from .innovation import Innovation
 from .model import A, AttitudeModel, rotate_attitude
 from .rotations import so3_exp
@@ -72,9 +74,19 @@ class CDUKF(GaussianFilter):
             E0 = np.eye(3)
 
     def innovation(self, y: np.ndarray, rows: np.ndarray) -> Innovation:
+        return self._unscented(
+            lambda X: self.model.h(X)[:, rows], y[rows], rows, self.model.R_rows(rows)
+        )
+
+    def innovation_of(self, measurement: Measurement) -> Innovation:
+        return self._unscented(measurement.h, measurement.y, measurement.rows, measurement.R)
+
+    def _unscented(
+        self, h: Callable[[np.ndarray], np.ndarray], y: np.ndarray, rows: np.ndarray, R: np.ndarray
+    ) -> Innovation:
+        """Unscented prediction of the measurement ``h`` (stacked over sigma points)."""
         X = self.sigma_points()
-        Y = self.model.h(X)[:, rows]
+        Y = h(X)
         y_hat, Pxy = self._moments(X, Y)
         _, S = self._moments(Y, Y)
-        R = self.model.R_rows(rows)
-        return Innovation(rows=rows, y=y[rows], y_hat=y_hat, S=S + R, Pxy=Pxy, R=R)
+        return Innovation(rows=rows, y=y, y_hat=y_hat, S=S + R, Pxy=Pxy, R=R)
