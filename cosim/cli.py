@@ -16,7 +16,7 @@ from typing import Any
 from estimator import FILTERS
 from plant import SCENARIOS
 
-from .fmu import FmuError
+from .fmu import FmuError, exit_process
 from .recorded import RecordingError
 
 DEFAULT_OUT = Path("results")
@@ -265,7 +265,7 @@ def _build(args: argparse.Namespace) -> None:
         print(path)
 
 
-def _validate(args: argparse.Namespace) -> None:
+def _validate(args: argparse.Namespace) -> int:
     from fmpy.validation import validate_fmu
 
     problems = 0
@@ -275,8 +275,7 @@ def _validate(args: argparse.Namespace) -> None:
         print(f"{path}: " + ("no problems" if not found else f"{len(found)} problem(s)"))
         for problem in found:
             print(f"  {problem}")
-    if problems:
-        raise SystemExit(1)
+    return 1 if problems else 0
 
 
 COMMANDS = {"run": _run, "replay": _replay, "montecarlo": _montecarlo, "build": _build,
@@ -287,13 +286,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``attitude-fmu`` console script."""
     args = make_parser().parse_args(argv)
     try:
-        COMMANDS[args.command](args)
+        return COMMANDS[args.command](args) or 0
     except (ValueError, KeyError, OSError, FmuError, RecordingError, RuntimeError) as error:
         message = str(error).splitlines()[0] if str(error) else type(error).__name__
         print(f"attitude-fmu {args.command}: error: {message}", file=sys.stderr)
         return 2
-    return 0
+
+
+def run_main() -> None:
+    """The console script: ``main``, then an exit that survives pythonfmu's exit-time bug."""
+    exit_process(main())
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    run_main()

@@ -9,6 +9,8 @@ arrays (the per-step path of the master and the benchmarks).
 from __future__ import annotations
 
 import ctypes
+import os
+import sys
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
@@ -17,10 +19,12 @@ import numpy as np
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import (
     FMU2Slave,
+    fmi2Boolean,
     fmi2CallbackAllocateMemoryTYPE,
     fmi2CallbackFreeMemoryTYPE,
     fmi2CallbackFunctions,
     fmi2CallbackLoggerTYPE,
+    fmi2Integer,
     fmi2Real,
     fmi2ValueReference,
 )
@@ -33,31 +37,58 @@ _libc.calloc.argtypes = [ctypes.c_size_t, ctypes.c_size_t]
 _libc.free.argtypes = [ctypes.c_void_p]
 
 
+#: Whether this process has loaded a pythonfmu library (see ``exit_process``).
+_loaded = False
+
+
+def exit_process(code: int) -> None:
+    """End the process with ``code``, skipping the exit handlers if an FMU was loaded.
+
+    pythonfmu 0.7.0's library destructor reads an object that the C++ exit
+    handlers have already freed; depending on the heap layout a normal exit
+    then aborts with status 134 after all work is done. Call this last, with
+    every file closed.
+    """
+    sys.stdout.flush()
+    sys.stderr.flush()
+    if _loaded:
+        os._exit(code)
+    sys.exit(code)
+
+
 class FmuError(RuntimeError):
     """An FMI call failed; the message carries the FMU's own log messages."""
 
 
-class RealBlock:
-    """A fixed list of Real variables exchanged as one numpy array."""
+_C_TYPES = {"Real": fmi2Real, "Integer": fmi2Integer, "Boolean": fmi2Boolean}
+
+
+class Block:
+    """A fixed list of variables of one type exchanged as one numpy array."""
 
     def __init__(self, slave: Slave, names: Sequence[str]) -> None:
         self.names = tuple(names)
-        self._slave = slave
-        self._vr = (fmi2ValueReference * len(names))(*(slave.reference(n) for n in names))
-        self._values = (fmi2Real * len(names))()
+        references = [slave.reference(n) for n in names]
+        types = {slave.variables[n].type for n in names}
+        if len(types) != 1:
+            raise TypeError(f"a block holds variables of one type, got {sorted(types)}")
+        (kind,) = types
+        self._vr = (fmi2ValueReference * len(names))(*references)
+        self._values = (_C_TYPES[kind] * len(names))()
         self.array = np.ctypeslib.as_array(self._values)
+        self._get = getattr(slave.fmu, f"fmi2Get{kind}")
+        self._set = getattr(slave.fmu, f"fmi2Set{kind}")
+        self._slave = slave
 
     def get(self) -> np.ndarray:
         """The current values (a view valid until the next ``get``)."""
-        self._slave.fmu.fmi2GetReal(self._slave.fmu.component, self._vr, len(self._vr),
-                                    self._values)
+        self._get(self._slave.fmu.component, self._vr, len(self._vr), self._values)
         return self.array
 
     def set(self, values: Iterable[float]) -> None:
         """Set all variables of the block."""
         self.array[:] = values
-        self._slave.fmu.fmi2SetReal(self._slave.fmu.component, self._vr, len(self._vr),
-                                    self._values)
+        self._set(self._slave.fmu.component, self._vr, len(self._vr), self._values)
 
 
 class Slave:
@@ -88,6 +119,8 @@ class Slave:
             instanceName=instance_name,
         )
         self._callbacks = self._make_callbacks()
+        global _loaded
+        _loaded = True
         self.fmu.instantiate(callbacks=self._callbacks, loggingOn=logging)
 
     def _make_callbacks(self) -> fmi2CallbackFunctions:
@@ -111,22 +144,26 @@ class Slave:
         except KeyError:
             raise KeyError(f"{self.path.name} has no variable {name!r}") from None
 
-    def block(self, names: Sequence[str]) -> RealBlock:
-        """A ``RealBlock`` for the Real variables ``names``."""
-        return RealBlock(self, names)
+    def block(self, names: Sequence[str]) -> Block:
+        """A ``Block`` for the variables ``names`` (all of one type)."""
+        return Block(self, names)
 
     def call(self, function: str, *args: Any) -> Any:
         """Call an fmpy ``FMU2Slave`` method; a failure raises ``FmuError`` with the log."""
         try:
             return getattr(self.fmu, function)(*args)
         except Exception as error:
-            errors = [m for m in self.messages
-                      if m.startswith(("[ERROR]", "[FATAL]"))
-                      and "Traceback" not in m and "Fatal py exception" not in m]
-            reason = errors[-1].split(": ", 1)[-1].splitlines()[0] if errors else str(error)
-            log = "\n".join(self.messages[-10:])
-            raise FmuError(f"{self.path.name}: {function} failed: {reason}"
-                           + (f"\n{log}" if log else "")) from None
+            raise self._failure(function, error) from None
+
+    def _failure(self, function: str, error: Exception) -> FmuError:
+        """An ``FmuError`` whose first line is the FMU's own error message, if it logged one."""
+        errors = [m for m in self.messages
+                  if m.startswith(("[ERROR]", "[FATAL]"))
+                  and "Traceback" not in m and "Fatal py exception" not in m]
+        reason = errors[-1].split(": ", 1)[-1].splitlines()[0] if errors else str(error)
+        log = "\n".join(self.messages[-10:])
+        return FmuError(f"{self.path.name}: {function} failed: {reason}"
+                        + (f"\n{log}" if log else ""))
 
     def set(self, values: dict[str, Any]) -> None:
         """Set variables by name, each with the type its model description declares."""
@@ -163,7 +200,10 @@ class Slave:
 
     def do_step(self, time: float, step: float) -> None:
         """``doStep(time, step)``."""
-        self.call("doStep", time, step)
+        try:
+            self.fmu.fmi2DoStep(self.fmu.component, time, step, 1)
+        except Exception as error:
+            raise self._failure("doStep", error) from None
 
     def get_state(self) -> Any:
         """An FMU state handle (``fmi2GetFMUstate``); free it with ``free_state``."""

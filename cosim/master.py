@@ -162,7 +162,7 @@ def _loop(config: CosimConfig, plant: Slave, estimators: dict[str, Slave]) -> Ru
     step_time = dict.fromkeys(estimators, 0.0)
     inputs = {name: slave.block(SENSORS) for name, slave in estimators.items()}
     results = {name: slave.block(ESTIMATE) for name, slave in estimators.items()}
-    status_vr = {name: [slave.reference("status")] for name, slave in estimators.items()}
+    status_of = {name: slave.block(["status"]) for name, slave in estimators.items()}
     sensors = slice(0, len(SENSORS))
 
     plant.exit_initialization()
@@ -175,9 +175,9 @@ def _loop(config: CosimConfig, plant: Slave, estimators: dict[str, Slave]) -> Ru
     for k in range(n + 1):
         if k > 0:
             outputs[k] = plant_out.get()
-        for name, slave in estimators.items():
+        for name in estimators:
             estimate[name][k] = results[name].get()
-            status[name][k] = slave.fmu.getInteger(status_vr[name])[0]
+            status[name][k] = status_of[name].get()[0]
         if k == n:
             break
         t = k * h

@@ -190,23 +190,22 @@ def replay(recording: Recording, estimator_fmu: Path, parameters: dict[str, Any]
     try:
         slave.setup(float(recording.time[0]), parameters)
         inputs, outputs = slave.block(SENSORS), slave.block(ESTIMATE)
-        status_vr = [slave.reference("status")]
-        flags = [slave.reference("acc_valid"), slave.reference("mag_valid")]
+        status_of, flags = slave.block(["status"]), slave.block(["acc_valid", "mag_valid"])
+        valid = np.column_stack([recording.acc_valid, recording.mag_valid])
         n = len(recording.time)
         values = np.empty((n, len(ESTIMATE)))
         status = np.empty(n, dtype=np.int64)
         inputs.set(recording.sensors[0])
-        slave.fmu.setBoolean(flags, [bool(recording.acc_valid[0]), bool(recording.mag_valid[0])])
+        flags.set(valid[0])
         slave.exit_initialization()
         elapsed = 0.0
         for i in range(n):
             values[i] = outputs.get()
-            status[i] = slave.fmu.getInteger(status_vr)[0]
+            status[i] = status_of.get()[0]
             if i == n - 1:
                 break
             inputs.set(recording.sensors[i])
-            slave.fmu.setBoolean(flags, [bool(recording.acc_valid[i]),
-                                         bool(recording.mag_valid[i])])
+            flags.set(valid[i])
             tic = clock.perf_counter()
             slave.do_step(float(recording.time[i]), float(recording.time[i + 1] -
                                                          recording.time[i]))

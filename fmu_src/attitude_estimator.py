@@ -9,6 +9,7 @@ from the inputs set during initialisation when ``init_from_data`` is on.
 
 from __future__ import annotations
 
+from dataclasses import fields
 from typing import Any
 
 from fmu_support import DocumentedSlave, logged
@@ -17,6 +18,14 @@ from pythonfmu import DefaultExperiment
 from estimator import FILTERS, Estimator, EstimatorParams, ParameterError
 
 _DEFAULTS = EstimatorParams()
+#: ``EstimatorParams`` vectors and the FMU scalar parameters they are made of.
+_VECTORS = {
+    "mag_ref": ("mag_ref_x", "mag_ref_y", "mag_ref_z"),
+    "attitude0": ("phi0", "theta0", "psi0"),
+    "bias0": ("bias0_x", "bias0_y", "bias0_z"),
+}
+#: ``EstimatorParams`` fields that are FMU parameters of the same name.
+_SCALARS = tuple(f.name for f in fields(EstimatorParams) if f.name not in {*_VECTORS, "filter"})
 
 
 class AttitudeEstimator(DocumentedSlave):
@@ -117,7 +126,24 @@ class AttitudeEstimator(DocumentedSlave):
             ("ukf_alpha", d.ukf_alpha, "1", "Unscented transform spread alpha, in (0, 1]"),
             ("ukf_beta", d.ukf_beta, "1", "Unscented transform prior-knowledge beta (>= 0)"),
             ("ukf_kappa", d.ukf_kappa, "1", "Unscented transform kappa (> -6)"),
+            ("acc_gate", d.acc_gate, "1", "Chi-square threshold on the accelerometer NIS "
+             "(3 dof); above it the sample is skipped (>= 0, 0 off)"),
+            ("acc_norm_tolerance", d.acc_norm_tolerance, "m/s2", "Largest deviation of the "
+             "specific-force norm from g for the accelerometer to be used (>= 0, 0 off)"),
+            ("acc_adapt_time", d.acc_adapt_time, "s", "Time constant of the accelerometer's "
+             "adaptive noise, estimated from the innovations (>= 0, 0 off)"),
+            ("mag_gate", d.mag_gate, "1", "Chi-square threshold on the magnetometer NIS "
+             "(3 dof, 1 with mag_heading_only); above it the sample is skipped (>= 0, 0 off)"),
+            ("mag_norm_tolerance", d.mag_norm_tolerance, "1", "Largest relative deviation of "
+             "the field norm from |m_g| for the magnetometer to be used (>= 0, 0 off)"),
+            ("mag_dip_tolerance", d.mag_dip_tolerance, "rad", "Largest deviation of the dip "
+             "angle from that of m_g for the magnetometer to be used, in [0, pi/2], 0 off"),
+            ("gate_timeout", d.gate_timeout, "s", "After this long gated out, a sensor is used "
+             "again with inflated noise (>= 0)"),
         ))
+        self.mag_heading_only = d.mag_heading_only
+        self.add("parameter", "mag_heading_only",
+                 "The magnetometer corrects the heading only, never roll and pitch")
 
     def _add_reals(self, table) -> None:
         for name, value, unit, description in table:
@@ -128,28 +154,10 @@ class AttitudeEstimator(DocumentedSlave):
         """The parameter values as ``EstimatorParams`` (raises ``ParameterError``)."""
         if self.filter not in range(1, len(FILTERS) + 1):
             raise ParameterError("filter", f"1, 2 or 3 ({', '.join(FILTERS)})", self.filter)
-        vector = lambda prefix: tuple(getattr(self, f"{prefix}{a}") for a in "xyz")  # noqa: E731
-        return EstimatorParams(
-            filter=FILTERS[self.filter - 1],
-            gyro_noise_density=self.gyro_noise_density,
-            gyro_bias_drift=self.gyro_bias_drift,
-            acc_noise_std=self.acc_noise_std,
-            mag_noise_std=self.mag_noise_std,
-            g=self.g,
-            mag_ref=vector("mag_ref_"),
-            mag_ref_from_data=self.mag_ref_from_data,
-            init_from_data=self.init_from_data,
-            attitude0=(self.phi0, self.theta0, self.psi0),
-            bias0=vector("bias0_"),
-            std_att0=self.std_att0,
-            std_bias0=self.std_bias0,
-            max_substep=self.max_substep,
-            ensemble_size=self.ensemble_size,
-            seed=self.seed,
-            ukf_alpha=self.ukf_alpha,
-            ukf_beta=self.ukf_beta,
-            ukf_kappa=self.ukf_kappa,
-        )
+        values = {name: getattr(self, name) for name in _SCALARS}
+        for name, parts in _VECTORS.items():
+            values[name] = tuple(getattr(self, part) for part in parts)
+        return EstimatorParams(filter=FILTERS[self.filter - 1], **values)
 
     def _samples(self) -> tuple[tuple[float, ...], ...]:
         return (

@@ -80,6 +80,8 @@ class DocumentedSlave(Fmi2Slave):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
         self._units_used: set[str] = set()
+        # value reference -> attribute name, per type: the fast path of get_*/set_*.
+        self._names: dict[type, dict[int, str]] = {Real: {}, Integer: {}, Boolean: {}}
 
     def add(self, kind: str, name: str, description: str, unit: str | None = None) -> None:
         """Register attribute ``name`` as a variable.
@@ -110,6 +112,39 @@ class DocumentedSlave(Fmi2Slave):
             variable = _UnitReal(name, unit, causality=causality, description=description,
                                  variability=variability)
         self.register_variable(variable)
+        kind_of = Real if isinstance(variable, Real) else type(variable)
+        self._names[kind_of][variable.value_reference] = name
+
+    # pythonfmu's get_*/set_* look each variable up, type-check it and call a
+    # lambda; these read and write the attributes directly (the per-step cost).
+    def _lookup(self, kind: type, vrs: list[int]) -> list[str]:
+        names = self._names[kind]
+        try:
+            return [names[vr] for vr in vrs]
+        except KeyError as error:
+            raise TypeError(f"Variable with valueReference={error.args[0]} is not of type "
+                            f"{kind.__name__}!") from None
+
+    def get_real(self, vrs: list[int]) -> list[float]:
+        return [float(getattr(self, name)) for name in self._lookup(Real, vrs)]
+
+    def set_real(self, vrs: list[int], values: list[float]) -> None:
+        for name, value in zip(self._lookup(Real, vrs), values, strict=True):
+            setattr(self, name, value)
+
+    def get_integer(self, vrs: list[int]) -> list[int]:
+        return [int(getattr(self, name)) for name in self._lookup(Integer, vrs)]
+
+    def set_integer(self, vrs: list[int], values: list[int]) -> None:
+        for name, value in zip(self._lookup(Integer, vrs), values, strict=True):
+            setattr(self, name, value)
+
+    def get_boolean(self, vrs: list[int]) -> list[bool]:
+        return [bool(getattr(self, name)) for name in self._lookup(Boolean, vrs)]
+
+    def set_boolean(self, vrs: list[int], values: list[bool]) -> None:
+        for name, value in zip(self._lookup(Boolean, vrs), values, strict=True):
+            setattr(self, name, value)
 
     def to_xml(self, model_options: dict[str, str] = dict()) -> Element:  # noqa: B006 (pythonfmu's signature)
         """pythonfmu's model description, completed to what FMI 2.0 and tools expect."""

@@ -145,6 +145,8 @@ def test_reset_gives_identical_rerun(fmus, isolated, samples):
     ({"max_substep": 0.0}, "max_substep"),
     ({"ukf_alpha": 2.0}, "ukf_alpha"),
     ({"std_att0": math.inf}, "std_att0"),
+    ({"acc_gate": -1.0}, "acc_gate"),
+    ({"mag_dip_tolerance": 2.0}, "mag_dip_tolerance"),
 ])
 def test_bad_parameter_fails_initialization_naming_it(fmus, isolated, parameters, named):
     message = isolated(fmu_checks.bad_parameter, fmus["AttitudeEstimator"], parameters)

@@ -7,13 +7,22 @@
  * process must be started with LD_PRELOAD=libpython3.11.so).
  * The estimator gets a level, north-facing vehicle with a constant yaw rate;
  * after the steps the program prints "psi=<value> status=<value>".
+ *
+ * The program ends with _exit(): pythonfmu 0.7.0's library destructor
+ * (finalizePythonInterpreter) reads an object that the C++ exit handlers have
+ * already freed (valgrind: "Invalid read ... in finalizePythonInterpreter"),
+ * which aborts a normal exit() now and then with "free(): corrupted unsorted
+ * chunks" (exit status 134), depending on the heap layout. All FMI calls are
+ * complete by then; skipping the exit handlers avoids the crash.
  */
+#define _DEFAULT_SOURCE
 #include <dlfcn.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <math.h>
 #include <string.h>
+#include <unistd.h>
 
 typedef void *fmi2Component;
 typedef unsigned int fmi2ValueReference;
@@ -128,5 +137,6 @@ int main(int argc, char **argv) {
     printf("psi=%.9f status=%d\n", psi, status);
     CHECK(terminate(c));
     free_instance(c);
-    return 0;
+    fflush(stdout);
+    _exit(0);
 }

@@ -1,0 +1,129 @@
+"""Microseconds per filter step: our filters against filterpy on the same model, same run.
+
+Baselines (named, from filterpy 1.4): ``filterpy.kalman.ExtendedKalmanFilter``
+and ``filterpy.kalman.UnscentedKalmanFilter`` with Merwe sigma points, given
+this project's model: the exact held-gyro propagation
+(``estimator.model.held_rate_transition``), its discrete process noise, ``h``,
+``H`` and ``R``. They do what the CDEKF and CDUKF do in a generic discrete
+form (no Joseph form, no Euler-branch handling, no hold correction), so the
+comparison shows what our step costs relative to a well-known implementation.
+Our filters run through ``estimator.Estimator.step`` (the FMU's code path).
+
+Samples: the tests' truth generator, 10 s at 100 Hz. Run from the repository
+root: ``python benchmarks/bench_filters.py``; best of ``--repeat`` runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from filterpy.kalman import ExtendedKalmanFilter, MerweScaledSigmaPoints, UnscentedKalmanFilter
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+
+from truth import generate  # noqa: E402
+
+from estimator import Estimator, EstimatorParams  # noqa: E402
+from estimator.metrics import attitude_error_angle  # noqa: E402
+from estimator.model import AttitudeModel, held_rate_transition  # noqa: E402
+
+DT = 0.01
+
+
+def _model() -> AttitudeModel:
+    p = EstimatorParams()
+    return AttitudeModel(gyro_noise_density=p.gyro_noise_density,
+                         gyro_bias_drift=p.gyro_bias_drift, acc_noise_std=p.acc_noise_std,
+                         mag_noise_std=p.mag_noise_std, g=p.g, mag_ref=p.mag_ref)
+
+
+def ours(name: str, u: np.ndarray) -> tuple[float, np.ndarray]:
+    estimator = Estimator(EstimatorParams(filter=name, init_from_data=False,
+                                          attitude0=(0.1, -0.05, 0.3),
+                                          bias0=(0.0, 0.0, 0.0)))
+    estimator.initialize(u[0, 3:6], u[0, 6:9])
+    x = np.empty((len(u), 6))
+    start = time.perf_counter()
+    for k, row in enumerate(u):
+        x[k] = estimator.step(row[:3], row[3:6], row[6:9], DT).x
+    return (time.perf_counter() - start) / len(u), x
+
+
+class _HeldRateEKF(ExtendedKalmanFilter):
+    """filterpy's EKF with the exact held-gyro mean propagation."""
+
+    def predict_x(self, u=0):
+        x_new, Phi, A_end = held_rate_transition(self.x.ravel(), u, DT)
+        self.F, self.Q = Phi, self.model.discrete_noise(A_end, DT)
+        self.x = x_new.reshape(6, 1)
+
+
+def filterpy_ekf(u: np.ndarray) -> tuple[float, np.ndarray]:
+    model = _model()
+    ekf = _HeldRateEKF(dim_x=6, dim_z=6)
+    ekf.model = model
+    ekf.x = np.array([[0.1], [-0.05], [0.3], [0], [0], [0]])
+    ekf.P = np.diag([np.radians(10) ** 2] * 3 + [0.05**2] * 3)
+    ekf.R = model.R
+    x = np.empty((len(u), 6))
+    H = lambda s: model.h_and_H(s.ravel())[1]  # noqa: E731
+    h = lambda s: model.h(s.ravel()).reshape(6, 1)  # noqa: E731
+    start = time.perf_counter()
+    for k, row in enumerate(u):
+        ekf.update(model.measurement(row[3:6], row[6:9]).reshape(6, 1), H, h)
+        _HeldRateEKF.predict_x(ekf, row[:3])
+        ekf.P = ekf.F @ ekf.P @ ekf.F.T + ekf.Q
+        x[k] = ekf.x.ravel()
+    return (time.perf_counter() - start) / len(u), x
+
+
+def filterpy_ukf(u: np.ndarray) -> tuple[float, np.ndarray]:
+    model = _model()
+    points = MerweScaledSigmaPoints(6, alpha=1.0, beta=2.0, kappa=0.0)
+    ukf = UnscentedKalmanFilter(dim_x=6, dim_z=6, dt=DT, points=points, hx=model.h,
+                                fx=lambda s, dt, gyro: held_rate_transition(s, gyro, dt)[0])
+    ukf.x = np.array([0.1, -0.05, 0.3, 0, 0, 0])
+    ukf.P = np.diag([np.radians(10) ** 2] * 3 + [0.05**2] * 3)
+    ukf.R = model.R
+    x = np.empty((len(u), 6))
+    start = time.perf_counter()
+    for k, row in enumerate(u):
+        ukf.update(model.measurement(row[3:6], row[6:9]))
+        ukf.Q = model.discrete_noise(held_rate_transition(ukf.x, row[:3], DT)[2], DT)
+        ukf.predict(gyro=row[:3])
+        x[k] = ukf.x
+    return (time.perf_counter() - start) / len(u), x
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeat", type=int, default=3, help="runs; the best is reported")
+    parser.add_argument("--duration", type=float, default=10.0, help="s of samples at 100 Hz")
+    args = parser.parse_args()
+    truth = generate(seed=0, duration=args.duration, dt=DT)
+    u = np.hstack([truth.gyro, truth.acc, truth.mag])
+    truth_next = truth.euler[1:]
+    runs = {
+        "CDEKF (ours)": lambda: ours("ekf", u),
+        "filterpy EKF": lambda: filterpy_ekf(u),
+        "CDUKF (ours)": lambda: ours("ukf", u),
+        "filterpy UKF": lambda: filterpy_ukf(u),
+        "CDEnKF (ours, 100 members)": lambda: ours("enkf", u),
+    }
+    print(f"{len(u)} steps per run, best of {args.repeat}; RMSE after 2 s")
+    print(f"{'filter':>27}  {'us/step':>8}  {'att RMSE deg':>12}")
+    settled = truth.time[1:] >= 2.0
+    for name, run in runs.items():
+        results = [run() for _ in range(args.repeat)]
+        per_step = min(r[0] for r in results)
+        x = results[0][1][:-1]  # row k is the estimate at time k + 1
+        error = np.degrees(attitude_error_angle(x[settled], truth_next[settled]))
+        print(f"{name:>27}  {per_step * 1e6:8.1f}  {np.sqrt(np.mean(error**2)):12.3f}")
+
+
+if __name__ == "__main__":
+    main()

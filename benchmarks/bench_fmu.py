@@ -1,0 +1,85 @@
+"""What the FMU adds to the library: microseconds per step, FMU against library, same run.
+
+For each filter, the same samples (10 s of the tests' truth generator at
+100 Hz) are processed by
+
+- the baseline: ``estimator.Estimator.step`` called directly;
+- the estimator FMU stepped from fmpy (``cosim.fmu.Slave``: set the nine
+  inputs, ``doStep``, get the 13 Real outputs and ``status``), as the master does;
+
+and the difference is the FMU overhead per step. Instantiation plus
+initialisation (the first ``exitInitializationMode`` included) is timed too.
+Run with ``python benchmarks/bench_fmu.py`` from the repository root; the
+best of ``--repeat`` runs is reported.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tests"))
+
+from truth import generate  # noqa: E402
+
+from cosim.fmu import Slave  # noqa: E402
+from cosim.master import ESTIMATE, SENSORS, ensure_fmus  # noqa: E402
+from estimator import FILTERS, Estimator, EstimatorParams  # noqa: E402
+
+
+def library(name: str, u: np.ndarray, dt: float) -> float:
+    estimator = Estimator(EstimatorParams(filter=name))
+    estimator.initialize(u[0, 3:6], u[0, 6:9])
+    start = time.perf_counter()
+    for row in u:
+        estimator.step(row[:3], row[3:6], row[6:9], dt)
+    return (time.perf_counter() - start) / len(u)
+
+
+def fmu(path: Path, name: str, u: np.ndarray, dt: float) -> tuple[float, float]:
+    start = time.perf_counter()
+    slave = Slave(path, f"bench_{name}", logging=False)
+    slave.setup(0.0, {"filter": FILTERS.index(name) + 1})
+    inputs, outputs = slave.block(SENSORS), slave.block(ESTIMATE)
+    status = slave.block(["status"])
+    inputs.set(u[0])
+    slave.exit_initialization()
+    setup = time.perf_counter() - start
+    start = time.perf_counter()
+    for k, row in enumerate(u):
+        inputs.set(row)
+        slave.do_step(k * dt, dt)
+        outputs.get()
+        status.get()
+    per_step = (time.perf_counter() - start) / len(u)
+    slave.close()
+    return per_step, setup
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeat", type=int, default=3, help="runs; the best is reported")
+    parser.add_argument("--duration", type=float, default=10.0, help="s of samples")
+    args = parser.parse_args()
+    truth = generate(seed=0, duration=args.duration, dt=0.01)
+    u = np.hstack([truth.gyro, truth.acc, truth.mag])
+    estimator_fmu, _ = ensure_fmus()
+    print(f"{len(u)} steps per run, best of {args.repeat}")
+    print(f"{'filter':>6}  {'library us':>10}  {'FMU us':>8}  {'overhead us':>11}  "
+          f"{'instantiate+init s':>18}")
+    for name in FILTERS:
+        lib = min(library(name, u, 0.01) for _ in range(args.repeat))
+        runs = [fmu(estimator_fmu, name, u, 0.01) for _ in range(args.repeat)]
+        per_step = min(r[0] for r in runs)
+        setup = max(r[1] for r in runs)
+        print(f"{name:>6}  {lib * 1e6:10.1f}  {per_step * 1e6:8.1f}  "
+              f"{(per_step - lib) * 1e6:11.1f}  {setup:18.3f}")
+
+
+if __name__ == "__main__":
+    main()
