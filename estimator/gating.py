@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from .base import AttitudeFilter
-from .innovation import ACC_ROWS, Innovation
+from .innovation import ACC_ROWS, Innovation, in_rows
 from .model import D
 from .params import EstimatorParams
 
@@ -70,7 +70,7 @@ class SensorGates:
         rows: the variance the innovations show beyond what the filter predicts,
         i.e. of the non-gravitational acceleration (covariance matching, Mehra 1972).
         """
-        acc = innovation.select(np.isin(innovation.rows, ACC_ROWS))
+        acc = innovation.select(in_rows(innovation.rows, ACC_ROWS))
         excess = float(acc.nu @ acc.nu - np.trace(acc.S)) / len(acc.rows)
         weight = min(1.0, dt / self.params.acc_adapt_time)
         self.acc_excess += weight * (excess - self.acc_excess)

@@ -17,6 +17,14 @@ ACC_ROWS = np.arange(0, 3)
 MAG_ROWS = np.arange(3, 6)
 
 
+def in_rows(rows: np.ndarray, sensor_rows: np.ndarray) -> np.ndarray:
+    """Mask of the entries of ``rows`` that belong to ``sensor_rows`` (a contiguous range).
+
+    ``np.isin`` does the same in general, at ten times the cost per update.
+    """
+    return (rows >= sensor_rows[0]) & (rows <= sensor_rows[-1])
+
+
 @dataclass(frozen=True)
 class Innovation:
     """Predicted measurement statistics for the rows ``rows`` of ``y``.
@@ -61,7 +69,7 @@ class Innovation:
 
     def block_nis(self, sensor_rows: np.ndarray) -> float:
         """NIS of the part of the innovation that belongs to ``sensor_rows`` alone."""
-        return self.select(np.isin(self.rows, sensor_rows)).nis
+        return self.select(in_rows(self.rows, sensor_rows)).nis
 
     def select(self, keep: np.ndarray) -> Innovation:
         """The innovation restricted to the rows where ``keep`` is true.
@@ -69,14 +77,16 @@ class Innovation:
         Exact for all three filters: the statistics of a subset of the rows are
         the corresponding blocks.
         """
+        if keep.all():
+            return self
         idx = np.flatnonzero(keep)
         return Innovation(
             rows=self.rows[idx],
             y=self.y[idx],
             y_hat=self.y_hat[idx],
-            S=self.S[np.ix_(idx, idx)],
+            S=self.S[idx][:, idx],
             Pxy=self.Pxy[:, idx],
-            R=self.R[np.ix_(idx, idx)],
+            R=self.R[idx][:, idx],
             H=None if self.H is None else self.H[idx],
             Y=None if self.Y is None else self.Y[:, idx],
         )

@@ -34,7 +34,7 @@ from .base import AttitudeFilter
 from .ekf import CDEKF
 from .enkf import CDEnKF
 from .gating import SensorGates, inflate
-from .innovation import ACC_ROWS, MAG_ROWS
+from .innovation import ACC_ROWS, MAG_ROWS, in_rows
 from .model import AttitudeModel, HeadingMeasurement
 from .params import EstimatorParams
 from .status import Status
@@ -242,10 +242,10 @@ class Estimator:
             keep = np.ones(len(rows), bool)
             factor = np.ones(len(rows))
             if acc_ok and p.acc_adapt_time > 0:
-                factor[np.isin(rows, ACC_ROWS)] = self.gates.acc_noise_factor(innovation, dt)
+                factor[in_rows(rows, ACC_ROWS)] = self.gates.acc_noise_factor(innovation, dt)
                 innovation = inflate(innovation, factor)
             for sensor, sensor_rows, gate, bit in blocks:
-                in_block = np.isin(rows, sensor_rows)
+                in_block = in_rows(rows, sensor_rows)
                 used, inflation = self.gates.test(sensor, innovation.block_nis(sensor_rows), gate,
                                                   dt)
                 keep &= ~in_block | used

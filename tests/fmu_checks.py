@@ -157,3 +157,35 @@ def master_run(estimator: Path, plant: Path, duration: float) -> dict[str, np.nd
     run = cosimulate(CosimConfig(duration=duration), estimator, plant)
     return {"time": run.time, "true_psi": run.truth["true_psi"],
             "x": run.estimates["ekf"].x}
+
+
+def estimator_sequence(path: Path, parameters: dict[str, Any],
+                       steps: list[tuple]) -> dict[str, Any]:
+    """Drive one instance through ``steps`` of ``(dt, u (9,), acc_valid, mag_valid)``.
+
+    Returns the output rows after each step, and the error message if an FMI
+    call failed (the messages the FMU logged included).
+    """
+    slave = Slave(path, "property")
+    rows, error = [], ""
+    try:
+        slave.setup(0.0, parameters)
+        slave.block(INPUTS).set([0, 0, 0, 0, 0, 9.81, 0, 20, -45])
+        slave.exit_initialization()
+        t = 0.0
+        for dt, u, acc_valid, mag_valid in steps:
+            rows.append(_step(slave, t, dt, np.asarray(u, float), (acc_valid, mag_valid)))
+            t += dt
+    except FmuError as failure:
+        error = str(failure)
+        return {"rows": np.array(rows), "error": error}
+    slave.close()
+    return {"rows": np.array(rows), "error": error}
+
+
+def simulate_reference_input(fmu: Path, folder: Path, filter_number: int) -> np.ndarray:
+    """``fmpy.simulate_fmu`` of the estimator on a cross-check folder's ``_in.csv``."""
+    from fmpy.util import read_csv
+    from make_references import simulate
+
+    return simulate(fmu, filter_number, read_csv(folder / "AttitudeEstimator_in.csv"))
