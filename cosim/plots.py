@@ -48,19 +48,31 @@ def _save(figure, path: Path) -> Path:
     return path
 
 
-def _euler(time, estimates, truth, path) -> Path:
+def _true_and_estimated(time, estimates, truth, first: int, labels, title, path) -> Path:
+    """Three stacked panels: columns ``first .. first + 2`` of the truth and of each ``x``."""
     figure, axes = plt.subplots(3, 1, sharex=True, figsize=(10, 7))
-    for i, (ax, angle) in enumerate(zip(axes, ANGLES, strict=True)):
-        if truth is not None:
-            ax.plot(time, np.degrees(truth[:, i]), "k", lw=1.5, label="true")
+    for i, (ax, label) in enumerate(zip(axes, labels, strict=True)):
+        if truth is not None and truth.shape[1] > first + i:
+            ax.plot(time, np.degrees(truth[:, first + i]), "k", lw=1.5, label="true")
         for name, estimate in estimates.items():
-            ax.plot(time, np.degrees(estimate.x[:, i]), lw=0.9, label=name)
-        ax.set_ylabel(f"{angle} [deg]")
+            ax.plot(time, np.degrees(estimate.x[:, first + i]), lw=0.9, label=name)
+        ax.set_ylabel(label)
         ax.grid(alpha=0.3)
     axes[0].legend(loc="upper right", ncol=4)
-    axes[0].set_title("Euler angles 1-2-3: true and estimated")
+    axes[0].set_title(title)
     axes[-1].set_xlabel("time [s]")
     return _save(figure, path)
+
+
+def _euler(time, estimates, truth, path) -> Path:
+    return _true_and_estimated(time, estimates, truth, 0, [f"{a} [deg]" for a in ANGLES],
+                               "Euler angles 1-2-3: true and estimated", path)
+
+
+def _bias(time, estimates, truth, path) -> Path:
+    return _true_and_estimated(time, estimates, truth, 3,
+                               [f"bias_{a} [deg/s]" for a in "xyz"],
+                               "Gyro bias: true and estimated", path)
 
 
 def _errors(time, estimates, truth, path) -> Path:
@@ -90,21 +102,6 @@ def _errors(time, estimates, truth, path) -> Path:
         top = np.nanpercentile(np.concatenate(errors + bounds), 99.5) * 1.3
         if np.isfinite(top) and top > 0:
             axes[i, 0].set_ylim(-top, top)
-    return _save(figure, path)
-
-
-def _bias(time, estimates, truth, path) -> Path:
-    figure, axes = plt.subplots(3, 1, sharex=True, figsize=(10, 7))
-    for i, (ax, axis) in enumerate(zip(axes, "xyz", strict=True)):
-        if truth is not None and truth.shape[1] == 6:
-            ax.plot(time, np.degrees(truth[:, 3 + i]), "k", lw=1.5, label="true")
-        for name, estimate in estimates.items():
-            ax.plot(time, np.degrees(estimate.x[:, 3 + i]), lw=0.9, label=name)
-        ax.set_ylabel(f"bias_{axis} [deg/s]")
-        ax.grid(alpha=0.3)
-    axes[0].legend(loc="upper right", ncol=4)
-    axes[0].set_title("Gyro bias: true and estimated")
-    axes[-1].set_xlabel("time [s]")
     return _save(figure, path)
 
 

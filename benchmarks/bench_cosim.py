@@ -1,0 +1,46 @@
+"""Real-time factor and memory of the co-simulation master (plant + estimator FMUs).
+
+Runs ``cosim.master.cosimulate`` for ``--duration`` s of scenario 3 (hover in
+wind; any scenario holds its final hover past its end) at 100 Hz and prints
+wall time, real-time factor, microseconds per communication step, and the
+peak resident memory before and after (``resource.getrusage``). Run from the
+repository root: ``python benchmarks/bench_cosim.py --duration 3600``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import resource
+import time
+
+from cosim.fmu import exit_process
+from cosim.master import CosimConfig, cosimulate, ensure_fmus
+
+
+def _peak_mb() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--duration", type=float, default=600.0, help="simulated s")
+    parser.add_argument("--filter", default="ekf", choices=("ekf", "ukf", "enkf"))
+    parser.add_argument("--scenario", type=int, default=3)
+    args = parser.parse_args()
+    estimator_fmu, plant_fmu = ensure_fmus()
+    before = _peak_mb()
+    start = time.perf_counter()
+    run = cosimulate(CosimConfig(scenario=args.scenario, filters=(args.filter,),
+                                 duration=args.duration), estimator_fmu, plant_fmu)
+    wall = time.perf_counter() - start
+    steps = len(run.time) - 1
+    print(f"{args.filter}, scenario {args.scenario}, {args.duration:g} s at 100 Hz: "
+          f"{wall:.1f} s wall, real-time factor {args.duration / wall:.1f}, "
+          f"{wall / steps * 1e6:.0f} us per step (estimator doStep "
+          f"{run.estimates[args.filter].step_time * 1e6:.0f} us)")
+    print(f"peak RSS: {before:.0f} MB before the run, {_peak_mb():.0f} MB after")
+    exit_process(0)
+
+
+if __name__ == "__main__":
+    main()
