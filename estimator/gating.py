@@ -76,11 +76,16 @@ class SensorGates:
         self.acc_excess += weight * (excess - self.acc_excess)
         return 1.0 + max(0.0, self.acc_excess) / float(acc.R[0, 0])
 
+    def mag_norm_plausible(self, mag: np.ndarray, m_norm: float) -> bool:
+        """Norm test of a magnetometer sample against ``|m_g|`` = ``m_norm``."""
+        tolerance = self.params.mag_norm_tolerance
+        return tolerance <= 0 or abs(float(np.linalg.norm(mag)) / m_norm - 1.0) <= tolerance
+
     def mag_plausible(self, mag: np.ndarray, estimate: AttitudeFilter) -> bool:
         """Norm and dip tests of a magnetometer sample against ``m_g`` and the estimated tilt."""
         p, model = self.params, estimate.model
         norm = float(np.linalg.norm(mag))
-        if p.mag_norm_tolerance > 0 and abs(norm / model.m_norm - 1.0) > p.mag_norm_tolerance:
+        if not self.mag_norm_plausible(mag, model.m_norm):
             return False
         if p.mag_dip_tolerance > 0:
             up = D(estimate.mean[:3])[:, 2]  # estimated vertical, body axes

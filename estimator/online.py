@@ -17,6 +17,22 @@ The returned ``Output`` is therefore the estimate at ``t + dt`` given the
 samples up to ``t``. Unusable samples are skipped and flagged in ``status``;
 nothing non-finite ever reaches the filter.
 
+Lost-track recovery: when, for more than ``gate_timeout`` seconds without a
+break, the accelerometer's raw NIS (its noise not inflated) exceeds
+``acc_gate`` and the magnetometer is rejected (or past its gate timeout),
+while both norms are plausible, the estimate itself is wrong and
+overconfident: e.g. after gyro samples at full scale (35 rad/s for 10 ms is a
+20 deg rotation). Neither the adaptive accelerometer noise, which reads the
+tilt error as an acceleration, nor the gate timeout's inflated-noise updates,
+whose gain shrinks as the innovation grows, can fix that, and the dip test
+keeps the magnetometer out. So the attitude is re-aligned from the current
+samples (TRIAD, one-sigma ``std_att0``), the bias estimate and its covariance
+kept, and ``Status.REINITIALIZED`` is set. One sensor disagreeing alone
+(acceleration, magnetic disturbance) never triggers it. Saturated (full-scale)
+gyro samples are not detected as such: they are used as they are (no status
+bit), and this recovery limits how long they leave the estimate wrong
+(about ``gate_timeout`` plus a few seconds).
+
 The sensor tests before each update (gates, norm and dip checks) are in
 ``gating.py``.
 """
@@ -36,7 +52,7 @@ from .enkf import CDEnKF
 from .gating import SensorGates, inflate
 from .innovation import ACC_ROWS, MAG_ROWS, in_rows
 from .model import AttitudeModel, HeadingMeasurement
-from .params import EstimatorParams
+from .params import CHI2_999_3DOF, EstimatorParams
 from .status import Status
 from .ukf import CDUKF
 
@@ -128,6 +144,8 @@ class Estimator:
         self._u_prev: np.ndarray | None = None
         self._dt_prev = 0.0
         self.gates = SensorGates(p)
+        self._lost_time = 0.0  # s, both sensors rejected by the estimate-based tests
+        self._acc_raw_nis = 0.0  # NIS of this step's accelerometer rows, noise not inflated
         self.output = self._output(0.0, Status(0))
 
     def _initial_state(self, attitude: np.ndarray) -> np.ndarray:
@@ -210,11 +228,50 @@ class Estimator:
             status |= gate_status
             if self._u_prev is not None:
                 rotation = -(u - self._u_prev) * (self._dt_prev / 2.0)
+            if self._lost(acc, mag, acc_ok, mag_ok, gate_status, dt):
+                status |= self._realign(acc, mag)
+                rotation = None
 
         self.filter.predict(u, dt, rotation)
         self._u_prev, self._dt_prev = u, dt
         self.output = self._output(nis, status)
         return self.output
+
+    def _lost(
+        self, acc: np.ndarray, mag: np.ndarray, acc_ok: bool, mag_ok: bool, gate_status: Status,
+        dt: float,
+    ) -> bool:
+        """Whether both sensors have disagreed with the estimate for ``gate_timeout`` s."""
+        p = self.params
+        plausible = (acc_ok and mag_ok and self.gates.acc_plausible(acc)
+                     and self.gates.mag_norm_plausible(mag, self.filter.model.m_norm))
+
+        # The accelerometer's own noise inflation (acc_adapt_time) may keep it within its gate,
+        # so its disagreement is judged on the raw NIS; the magnetometer's on its rejection
+        # (or its being past the gate timeout, used with inflated noise).
+        acc_disagrees = self._acc_raw_nis > (p.acc_gate if p.acc_gate > 0 else CHI2_999_3DOF)
+        mag_disagrees = bool(gate_status & Status.MAG_REJECTED) or (
+            0 < p.gate_timeout <= self.gates.gated_time["mag"])
+        if not (plausible and acc_disagrees and mag_disagrees):
+            self._lost_time = 0.0
+            return False
+        self._lost_time += dt
+        return self._lost_time > p.gate_timeout
+
+    def _realign(self, acc: np.ndarray, mag: np.ndarray) -> Status:
+        """Attitude from TRIAD with ``std_att0``; bias estimate and its covariance kept.
+
+        (Resetting the bias covariance to ``std_bias0`` as well made the filter
+        converge again from scratch: over 20 deg of error with 1 s steps.)
+        """
+        x, P = self.filter.mean, self.filter.covariance
+        P0 = self._initial_covariance()
+        P0[3:, 3:] = P[3:, 3:]
+        attitude = triad(acc, mag, self.filter.model.n)
+        self.filter.reset(np.concatenate([attitude, x[3:]]), P0)
+        self.gates.gated_time = {"acc": 0.0, "mag": 0.0}
+        self._lost_time = 0.0
+        return Status.REINITIALIZED
 
     def _update(
         self, acc: np.ndarray, mag: np.ndarray, acc_ok: bool, mag_ok: bool, dt: float
@@ -222,6 +279,7 @@ class Estimator:
         """Test the samples, update with those that pass; returns the NIS and the status bits."""
         p, model = self.params, self.filter.model
         status = Status(0)
+        self._acc_raw_nis = 0.0
         if acc_ok and not self.gates.acc_plausible(acc):
             acc_ok, status = False, status | Status.ACC_REJECTED
         heading = None
@@ -241,6 +299,8 @@ class Estimator:
                 blocks.append(("mag", MAG_ROWS, p.mag_gate, Status.MAG_REJECTED))
             keep = np.ones(len(rows), bool)
             factor = np.ones(len(rows))
+            if acc_ok:
+                self._acc_raw_nis = innovation.block_nis(ACC_ROWS)  # before any inflation
             if acc_ok and p.acc_adapt_time > 0:
                 factor[in_rows(rows, ACC_ROWS)] = self.gates.acc_noise_factor(innovation, dt)
                 innovation = inflate(innovation, factor)
@@ -282,6 +342,7 @@ class Estimator:
             "u_prev": None if self._u_prev is None else self._u_prev.tolist(),
             "dt_prev": self._dt_prev,
             "gates": self.gates.get_state(),
+            "lost_time": self._lost_time,
             "output": {
                 "x": self.output.x.tolist(), "P": self.output.P.tolist(),
                 "nis": self.output.nis, "status": self.output.status,
@@ -297,6 +358,7 @@ class Estimator:
         self._u_prev = None if state["u_prev"] is None else np.array(state["u_prev"])
         self._dt_prev = state["dt_prev"]
         self.gates.set_state(state["gates"])
+        self._lost_time = float(state.get("lost_time", 0.0))
         out = state["output"]
         self.output = Output(
             x=np.array(out["x"]), P=np.array(out["P"]), nis=out["nis"], status=out["status"]

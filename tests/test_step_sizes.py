@@ -1,0 +1,120 @@
+"""Communication steps from 0.1 ms to 1 s, fixed and varying, give consistent estimates.
+
+One noise-free truth (``tests/truth.py``, 1 ms grid, 40 s; a 0.1 ms grid for
+the 0.5 s short case) is sampled at each step size, so the only thing that
+changes is the step. The estimator substeps (``max_substep``), so a long step
+costs accuracy only through holding the gyro sample over it: its output at
+``t + dt`` is a forecast with the sample at ``t`` held. That cost is measured
+on the truth itself: the one-step hold error ``angle(exp(-[omega(t)]x dt)
+D(t), D(t + dt))``, whose maximum over the run is ``hold``. The filters start
+from the true bias (no bias transient). Bounds and measured figures (max
+error after 5 s, deg, ekf / ukf / enkf):
+
+==========  ======================  ========  ===============
+dt          error                   hold      bound
+==========  ======================  ========  ===============
+0.1 ms      see the test (0.5 s)    ~0        < 0.01
+1 ms        see the test (0.5 s)    ~0        < 0.01
+0.01 s      0.0010/0.0008/0.0041    0.0007    < 0.01
+0.1 s       0.103/0.098/0.098       0.074     0.01 + 1.6 hold
+0.2 s       0.424/0.415/0.404       0.295     0.01 + 1.6 hold
+1 s         10.4/13.9/12.3          7.32      2.5 hold
+random      4.64/4.65/4.66          4.89      0.01 + 1.6 hold
+==========  ======================  ========  ===============
+
+The ratio error / hold is 1.3-1.45 up to 0.2 s: the reported forecast
+carries the last step's hold error in full plus the filter's own lag; at 1 s
+it is 1.4-1.9 (some samples fail the gates there: 17-22% with the default initial bias).
+
+"random": 292 steps drawn log-uniformly between 1 ms and 1 s (mean 0.13 s).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from truth import generate
+
+from estimator import EstimatorParams, run_batch
+from estimator.metrics import attitude_error_angle
+from estimator.model import D
+from estimator.rotations import so3_exp
+
+FILTERS = ("ekf", "ukf", "enkf")
+GRID = 1e-3
+
+
+@pytest.fixture(scope="module")
+def truth():
+    return generate(7, duration=40.0, dt=GRID, fine=1, noise=False)
+
+
+def hold_error_deg(truth, idx) -> np.ndarray:
+    """One-step error of holding the true rate sample over each step ``idx[i] -> idx[i+1]``."""
+    Dt = D(truth.euler[idx])
+    rate = truth.gyro[idx] - truth.bias[idx]
+    dt = np.diff(truth.time[idx])
+    error = so3_exp(-rate[:-1] * dt[:, None]) @ Dt[:-1] @ np.swapaxes(Dt[1:], 1, 2)
+    cos = (np.trace(error, axis1=1, axis2=2) - 1.0) / 2.0
+    return np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
+
+
+def run(filter_name, truth, idx):
+    params = EstimatorParams(filter=filter_name, bias0=tuple(truth.bias[0]))  # no bias transient
+    result = run_batch(params, truth.time[idx], truth.gyro[idx],
+                       truth.acc[idx], truth.mag[idx], keep_covariance=True)
+    assert np.all(np.isfinite(result.x)) and np.all(np.isfinite(result.P))
+    assert np.linalg.eigvalsh(result.P).min() > 0.0
+    error = np.degrees(attitude_error_angle(result.x, truth.euler[idx]))
+    return error, truth.time[idx]
+
+
+def random_steps(seed=3, total=40_000) -> np.ndarray:
+    """Grid indices with steps drawn log-uniformly between 1 and 1000 grid steps (1 ms - 1 s)."""
+    rng = np.random.default_rng(seed)
+    steps = np.round(np.exp(rng.uniform(0.0, np.log(1000.0), total))).astype(int)
+    idx = np.concatenate([[0], np.cumsum(steps)])
+    return idx[idx <= total]
+
+
+@pytest.mark.parametrize("filter_name", FILTERS)
+def test_sub_millisecond_steps_match_millisecond_steps(filter_name):
+    """0.1 ms and 1 ms steps over the same 0.5 s: both below 0.01 deg after 0.1 s.
+
+    (The first update from the 10 deg initial spread leaves 0.02 deg (CDUKF) and
+    0.3 deg (CDEnKF) at the first row, at either step; gone by 0.1 s.)
+    """
+    fine = generate(7, duration=0.5, dt=1e-4, fine=1, noise=False)
+    every = np.arange(len(fine.time))
+    error_fine, t_fine = run(filter_name, fine, every)
+    error_ms, t_ms = run(filter_name, fine, every[::10])
+    assert error_fine[t_fine > 0.1].max() < 0.01 and error_ms[t_ms > 0.1].max() < 0.01
+
+
+@pytest.mark.parametrize("filter_name", FILTERS)
+@pytest.mark.parametrize(("dt", "factor"), [(0.1, 1.6), (0.2, 1.6), (1.0, 2.5)])
+def test_long_steps_lose_only_what_the_hold_explains(truth, filter_name, dt, factor):
+    idx = np.arange(0, len(truth.time), int(round(dt / GRID)))
+    error, t = run(filter_name, truth, idx)
+    hold = hold_error_deg(truth, idx).max()
+    settled = t > 5.0
+    assert error[settled].max() < 0.01 + factor * hold
+    reference, t_ref = run(filter_name, truth, np.arange(0, len(truth.time), 10))  # 0.01 s
+    assert reference[t_ref > 5.0].max() < 0.01  # the fine run is the "no hold error" level
+
+
+@pytest.mark.parametrize("filter_name", FILTERS)
+def test_random_step_sequence(truth, filter_name):
+    """Steps varying at random between 1 ms and 1 s: finite, within the hold explanation.
+
+    Comparable to fixed steps: the same bound as the fixed 0.1 / 0.2 s runs
+    (1.6 x hold), and well under the fixed 1 s run's error.
+    """
+    idx = random_steps()
+    dt = np.diff(truth.time[idx])
+    assert dt.min() < 0.002 and dt.max() > 0.9
+    error, t = run(filter_name, truth, idx)
+    hold = hold_error_deg(truth, idx).max()
+    assert error[t > 5.0].max() < 0.01 + 1.6 * hold
+    fixed, t_fixed = run(filter_name, truth, np.arange(0, len(truth.time), 1000))
+    assert error[t > 5.0].max() < fixed[t_fixed > 5.0].max()
