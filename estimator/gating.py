@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from .base import AttitudeFilter
-from .innovation import ACC_ROWS, Innovation, in_rows
+from .innovation import ACC_ROWS, Innovation
 from .model import D
 from .params import EstimatorParams
 
@@ -70,11 +70,11 @@ class SensorGates:
         rows: the variance the innovations show beyond what the filter predicts,
         i.e. of the non-gravitational acceleration (covariance matching, Mehra 1972).
         """
-        acc = innovation.select(in_rows(innovation.rows, ACC_ROWS))
-        excess = float(acc.nu @ acc.nu - np.trace(acc.S)) / len(acc.rows)
+        nu, S, R = innovation.block(ACC_ROWS)
+        excess = float(nu @ nu - np.trace(S)) / len(nu)
         weight = min(1.0, dt / self.params.acc_adapt_time)
         self.acc_excess += weight * (excess - self.acc_excess)
-        return 1.0 + max(0.0, self.acc_excess) / float(acc.R[0, 0])
+        return 1.0 + max(0.0, self.acc_excess) / float(R[0, 0])
 
     def mag_norm_plausible(self, mag: np.ndarray, m_norm: float) -> bool:
         """Norm test of a magnetometer sample against ``|m_g|`` = ``m_norm``."""

@@ -25,6 +25,14 @@ def in_rows(rows: np.ndarray, sensor_rows: np.ndarray) -> np.ndarray:
     return (rows >= sensor_rows[0]) & (rows <= sensor_rows[-1])
 
 
+def _index(keep: np.ndarray) -> slice | np.ndarray:
+    """The rows where ``keep`` is true, as a slice when they are contiguous (cheaper views)."""
+    idx = np.flatnonzero(keep)
+    if len(idx) and idx[-1] - idx[0] + 1 == len(idx):
+        return slice(int(idx[0]), int(idx[-1]) + 1)
+    return idx
+
+
 @dataclass(frozen=True)
 class Innovation:
     """Predicted measurement statistics for the rows ``rows`` of ``y``.
@@ -67,9 +75,16 @@ class Innovation:
             return 0.0
         return float(self.nu @ self._solved[:, -1])
 
+    def block(self, sensor_rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``nu``, ``S`` and ``R`` of the rows that belong to ``sensor_rows`` (views)."""
+        part = _index(in_rows(self.rows, sensor_rows))
+        square = (part, part) if isinstance(part, slice) else np.ix_(part, part)
+        return self.nu[part], self.S[square], self.R[square]
+
     def block_nis(self, sensor_rows: np.ndarray) -> float:
         """NIS of the part of the innovation that belongs to ``sensor_rows`` alone."""
-        return self.select(in_rows(self.rows, sensor_rows)).nis
+        nu, S, _ = self.block(sensor_rows)
+        return float(nu @ np.linalg.solve(S, nu)) if len(nu) else 0.0
 
     def select(self, keep: np.ndarray) -> Innovation:
         """The innovation restricted to the rows where ``keep`` is true.
@@ -79,14 +94,15 @@ class Innovation:
         """
         if keep.all():
             return self
-        idx = np.flatnonzero(keep)
+        idx = _index(keep)
+        square = (idx, idx) if isinstance(idx, slice) else np.ix_(idx, idx)
         return Innovation(
             rows=self.rows[idx],
             y=self.y[idx],
             y_hat=self.y_hat[idx],
-            S=self.S[idx][:, idx],
+            S=self.S[square],
             Pxy=self.Pxy[:, idx],
-            R=self.R[idx][:, idx],
+            R=self.R[square],
             H=None if self.H is None else self.H[idx],
             Y=None if self.Y is None else self.Y[:, idx],
         )
