@@ -87,8 +87,11 @@ class Output:
 
     def as_dict(self) -> dict[str, float | int]:
         """The FMU output variables by name."""
-        values = [*map(float, self.x), *map(float, self.std), float(self.nis), int(self.status)]
-        return dict(zip(OUTPUT_NAMES, values, strict=True))
+        return dict(zip(OUTPUT_NAMES, self.values(), strict=True))
+
+    def values(self) -> list[float | int]:
+        """The FMU output values in ``OUTPUT_NAMES`` order (Python floats, status an int)."""
+        return [*self.x.tolist(), *self.std.tolist(), float(self.nis), int(self.status)]
 
 
 def make_filter(params: EstimatorParams, model: AttitudeModel) -> AttitudeFilter:

@@ -12,12 +12,14 @@ from __future__ import annotations
 from dataclasses import fields
 from typing import Any
 
+import numpy as np
 from fmu_support import DocumentedSlave, logged
 from pythonfmu import DefaultExperiment
 
-from estimator import FILTERS, Estimator, EstimatorParams, ParameterError
+from estimator import FILTERS, OUTPUT_NAMES, Estimator, EstimatorParams, ParameterError
 
 _DEFAULTS = EstimatorParams()
+_INPUTS = tuple(f"{sensor}_{axis}" for sensor in ("gyro", "acc", "mag") for axis in "xyz")
 #: ``EstimatorParams`` vectors and the FMU scalar parameters they are made of.
 _VECTORS = {
     "mag_ref": ("mag_ref_x", "mag_ref_y", "mag_ref_z"),
@@ -159,15 +161,13 @@ class AttitudeEstimator(DocumentedSlave):
             values[name] = tuple(getattr(self, part) for part in parts)
         return EstimatorParams(filter=FILTERS[self.filter - 1], **values)
 
-    def _samples(self) -> tuple[tuple[float, ...], ...]:
-        return (
-            (self.gyro_x, self.gyro_y, self.gyro_z),
-            (self.acc_x, self.acc_y, self.acc_z),
-            (self.mag_x, self.mag_y, self.mag_z),
-        )
+    def _samples(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """gyro, acc, mag inputs as arrays (one conversion, three views)."""
+        u = np.array([getattr(self, name) for name in _INPUTS], dtype=float)
+        return u[:3], u[3:6], u[6:]
 
     def _publish(self, output) -> None:
-        for name, value in output.as_dict().items():
+        for name, value in zip(OUTPUT_NAMES, output.values(), strict=True):
             setattr(self, name, value)
 
     @logged
