@@ -135,6 +135,11 @@ def make_parser() -> argparse.ArgumentParser:
     _common(mc)
     mc.set_defaults(filter="all")
 
+    # Listed here for the overview; main() hands "compare ..." to cosim.compare's own parser.
+    commands.add_parser("compare", add_help=False,
+                        help="our filters against VQF, Madgwick, Mahony, ahrs EKF, Fusion "
+                             "(docs/accuracy.md); 'compare --help' lists its options")
+
     build = commands.add_parser("build", help="build both FMUs",
                                 description="Build AttitudeEstimator.fmu and DronePlant.fmu.")
     build.add_argument("--dest", type=Path, default=None, help="folder (default: dist/)")
@@ -284,6 +289,11 @@ COMMANDS = {"run": _run, "replay": _replay, "montecarlo": _montecarlo, "build": 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``attitude-fmu`` console script."""
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv[:1] == ["compare"]:
+        from .compare import main as compare
+
+        return compare(argv[1:], prog="attitude-fmu compare")
     args = make_parser().parse_args(argv)
     try:
         return COMMANDS[args.command](args) or 0

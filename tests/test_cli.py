@@ -110,7 +110,7 @@ def test_malformed_csv_is_refused_with_a_message(fmu_dir, tmp_path, content, say
 
 
 def test_every_command_has_help():
-    for command in ("run", "replay", "montecarlo", "build", "validate"):
+    for command in ("run", "replay", "montecarlo", "compare", "build", "validate"):
         result = cli(command, "--help")
         assert result.returncode == 0 and "usage: attitude-fmu" in result.stdout, command
 

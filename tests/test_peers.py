@@ -1,4 +1,4 @@
-"""The peers of ``benchmarks/compare.py``: their outputs converted to body-to-ENU are right.
+"""The peers of ``cosim/compare.py``: their outputs converted to body-to-ENU are right.
 
 Each peer runs on noise-free ``truth.generate`` data (ENU, g 9.81, field
 (0, 20, -45) uT) of known attitude; after a 5 s settling time the converted
@@ -9,18 +9,13 @@ degrees, which the last test checks. No FMU is used.
 
 from __future__ import annotations
 
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
 from truth import MAG_REF, generate
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from benchmarks import peers  # noqa: E402
-from estimator.metrics import attitude_error_angle  # noqa: E402
-from estimator.model import D  # noqa: E402
+from cosim import peers
+from estimator.metrics import attitude_error_angle
+from estimator.model import D
 
 pytest.importorskip("vqf")
 pytest.importorskip("ahrs")
