@@ -10,6 +10,7 @@ from the inputs set during initialisation when ``init_from_data`` is on.
 from __future__ import annotations
 
 from dataclasses import fields
+from operator import attrgetter
 from typing import Any
 
 import numpy as np
@@ -20,6 +21,7 @@ from estimator import FILTERS, OUTPUT_NAMES, Estimator, EstimatorParams, Paramet
 
 _DEFAULTS = EstimatorParams()
 _INPUTS = tuple(f"{sensor}_{axis}" for sensor in ("gyro", "acc", "mag") for axis in "xyz")
+_read_inputs = attrgetter(*_INPUTS)
 #: ``EstimatorParams`` vectors and the FMU scalar parameters they are made of.
 _VECTORS = {
     "mag_ref": ("mag_ref_x", "mag_ref_y", "mag_ref_z"),
@@ -163,12 +165,12 @@ class AttitudeEstimator(DocumentedSlave):
 
     def _samples(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """gyro, acc, mag inputs as arrays (one conversion, three views)."""
-        u = np.array([getattr(self, name) for name in _INPUTS], dtype=float)
+        u = np.array(_read_inputs(self), dtype=float)
         return u[:3], u[3:6], u[6:]
 
     def _publish(self, output) -> None:
-        for name, value in zip(OUTPUT_NAMES, output.values(), strict=True):
-            setattr(self, name, value)
+        # Plain attributes (no properties): one dict update instead of 14 setattr calls.
+        self.__dict__.update(zip(OUTPUT_NAMES, output.values(), strict=True))
 
     @logged
     def exit_initialization_mode(self) -> None:
