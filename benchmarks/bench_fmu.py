@@ -7,8 +7,10 @@ For each filter, the same samples (10 s of the tests' truth generator at
 - the estimator FMU stepped from fmpy (``cosim.fmu.Slave``: set the nine
   inputs, ``doStep``, get the 13 Real outputs and ``status``), as the master does;
 
-and the difference is the FMU overhead per step. Instantiation plus
-initialisation (the first ``exitInitializationMode`` included) is timed too.
+and the difference is the FMU overhead per step. A named baseline shows the
+floor: ``minimal_slave.py``, a pythonfmu slave with the same inputs and
+outputs whose ``do_step`` does nothing, stepped the same way. Instantiation
+plus initialisation (the first ``exitInitializationMode`` included) is timed too.
 Run with ``python benchmarks/bench_fmu.py`` from the repository root; the
 best of ``--repeat`` runs is reported.
 """
@@ -27,7 +29,7 @@ sys.path.insert(0, str(ROOT / "tests"))
 
 from truth import generate  # noqa: E402
 
-from cosim.fmu import Slave  # noqa: E402
+from cosim.fmu import Slave, exit_process  # noqa: E402
 from cosim.master import ESTIMATE, SENSORS, ensure_fmus  # noqa: E402
 from estimator import FILTERS, Estimator, EstimatorParams  # noqa: E402
 
@@ -61,6 +63,30 @@ def fmu(path: Path, name: str, u: np.ndarray, dt: float) -> tuple[float, float]:
     return per_step, setup
 
 
+def floor(u: np.ndarray, dt: float) -> float:
+    """us per step of the do-nothing pythonfmu slave with the estimator's I/O."""
+    import tempfile
+
+    from pythonfmu import FmuBuilder
+
+    with tempfile.TemporaryDirectory() as folder:
+        path = FmuBuilder.build_FMU(ROOT / "benchmarks" / "minimal_slave.py", dest=folder)
+        slave = Slave(path, "floor", logging=False)
+        slave.setup(0.0)
+        inputs = slave.block([f"u{i}" for i in range(9)])
+        outputs, status = slave.block([f"y{i}" for i in range(13)]), slave.block(["s"])
+        slave.exit_initialization()
+        start = time.perf_counter()
+        for k, row in enumerate(u):
+            inputs.set(row)
+            slave.do_step(k * dt, dt)
+            outputs.get()
+            status.get()
+        per_step = (time.perf_counter() - start) / len(u)
+        slave.close()
+    return per_step
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=3, help="runs; the best is reported")
@@ -70,6 +96,8 @@ def main() -> None:
     u = np.hstack([truth.gyro, truth.acc, truth.mag])
     estimator_fmu, _ = ensure_fmus()
     print(f"{len(u)} steps per run, best of {args.repeat}")
+    print(f"baseline: do-nothing pythonfmu slave, same I/O: "
+          f"{min(floor(u, 0.01) for _ in range(args.repeat)) * 1e6:.1f} us per step")
     print(f"{'filter':>6}  {'library us':>10}  {'FMU us':>8}  {'overhead us':>11}  "
           f"{'instantiate+init s':>18}")
     for name in FILTERS:
@@ -83,3 +111,4 @@ def main() -> None:
 
 if __name__ == "__main__":
     main()
+    exit_process(0)
