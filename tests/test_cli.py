@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -119,3 +120,13 @@ def test_validate_reports_no_problems(fmu_dir):
     result = cli("validate", "--fmu-dir", fmu_dir)
     assert result.returncode == 0, result.stdout + result.stderr
     assert result.stdout.count("no problems") == 2
+
+
+def test_montecarlo_command_prints_the_summary_and_saves_it(fmu_dir, tmp_path):
+    result = cli("montecarlo", "--runs", 2, "--duration", 4, "--scenario", 4, "--filter", "ekf",
+                 "--workers", 2, "--out", tmp_path, "--fmu-dir", fmu_dir)
+    assert result.returncode == 0, result.stderr
+    assert "95% bounds" in result.stdout and "seeds 0..1" in result.stdout
+    saved = json.loads((tmp_path / "montecarlo_scenario4.json").read_text())
+    assert [run["seed"] for run in saved["runs"]] == [0, 1]
+    assert saved["summary"]["ekf"]["rmse_mean"] < 1.0  # hover in place, deg
