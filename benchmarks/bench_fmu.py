@@ -43,6 +43,17 @@ def library(name: str, u: np.ndarray, dt: float) -> float:
     return (time.perf_counter() - start) / len(u)
 
 
+def _per_step(slave: Slave, inputs, outputs, status, u: np.ndarray, dt: float) -> float:
+    """s per step of: set the inputs, doStep, get the Real outputs and the status."""
+    start = time.perf_counter()
+    for k, row in enumerate(u):
+        inputs.set(row)
+        slave.do_step(k * dt, dt)
+        outputs.get()
+        status.get()
+    return (time.perf_counter() - start) / len(u)
+
+
 def fmu(path: Path, name: str, u: np.ndarray, dt: float) -> tuple[float, float]:
     start = time.perf_counter()
     slave = Slave(path, f"bench_{name}", logging=False)
@@ -52,13 +63,7 @@ def fmu(path: Path, name: str, u: np.ndarray, dt: float) -> tuple[float, float]:
     inputs.set(u[0])
     slave.exit_initialization()
     setup = time.perf_counter() - start
-    start = time.perf_counter()
-    for k, row in enumerate(u):
-        inputs.set(row)
-        slave.do_step(k * dt, dt)
-        outputs.get()
-        status.get()
-    per_step = (time.perf_counter() - start) / len(u)
+    per_step = _per_step(slave, inputs, outputs, status, u, dt)
     slave.close()
     return per_step, setup
 
@@ -76,13 +81,7 @@ def floor(u: np.ndarray, dt: float) -> float:
         inputs = slave.block([f"u{i}" for i in range(9)])
         outputs, status = slave.block([f"y{i}" for i in range(13)]), slave.block(["s"])
         slave.exit_initialization()
-        start = time.perf_counter()
-        for k, row in enumerate(u):
-            inputs.set(row)
-            slave.do_step(k * dt, dt)
-            outputs.get()
-            status.get()
-        per_step = (time.perf_counter() - start) / len(u)
+        per_step = _per_step(slave, inputs, outputs, status, u, dt)
         slave.close()
     return per_step
 

@@ -69,12 +69,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from estimator.metrics import chi2_mean_bounds, euler_error
-from estimator.model import D
 
 from . import peers
+from .recorded import euler_to_quaternion, quaternion_to_euler
 
 OURS = {"ekf": 1, "ukf": 2, "enkf": 3}
 METHODS = (*OURS, *peers.PEERS)
@@ -98,11 +97,6 @@ class Job:
     path: str | None = None  # BROAD file
 
 
-def _to_quaternion(euler: np.ndarray) -> np.ndarray:
-    """Body-to-ENU quaternions [w, x, y, z] of Euler angles 1-2-3 (``R = D^T``)."""
-    return Rotation.from_matrix(np.swapaxes(D(euler), -1, -2)).as_quat()[:, [3, 0, 1, 2]]
-
-
 def _load(job: Job):
     """(Recording, true euler (N,3) or None, true bias (N,3) or None, FMU parameters, mag_ref)."""
     from cosim.recorded import Recording, read
@@ -119,7 +113,7 @@ def _load(job: Job):
         n = len(rec.time)
         scored = rec.time >= WARMUP
         recording = Recording(rec.time, np.hstack([rec.gyro, rec.acc, rec.mag]),
-                              np.ones(n, bool), np.ones(n, bool), _to_quaternion(rec.euler),
+                              np.ones(n, bool), np.ones(n, bool), euler_to_quaternion(rec.euler),
                               scored, job.dataset)
         parameters = {"mag_ref_x": MAG_REF[0], "mag_ref_y": MAG_REF[1], "mag_ref_z": MAG_REF[2]}
         return recording, rec.euler, rec.bias, parameters, np.array(MAG_REF)
@@ -171,7 +165,7 @@ def run_job(job: Job) -> list[dict]:
         rows.append({"dataset": job.dataset, "seed": job.seed, "method": name, **row})
     for name in peers.PEERS:
         result = peers.run_peer(name, gyro, acc, mag, dt, mag_ref)
-        euler = peers.to_euler(peers.align_to_ours(result.quaternion))
+        euler = quaternion_to_euler(peers.align_to_ours(result.quaternion))
         bias = None if result.bias is None else peers.align_to_ours(result.bias)
         row = _score(recording, euler_true, bias_true, euler, bias)
         row["us_per_sample"] = 1e6 * result.seconds / n

@@ -8,7 +8,7 @@ estimate after processing sample ``i``, converted to this project's frame:
 a unit quaternion ``[w, x, y, z]`` rotating body coordinates into ENU
 coordinates (x east, y magnetic north, z up), as BROAD's ``opt_quat``.
 ``D^{b/g}`` is the transpose of its rotation matrix, so the Euler angles 1-2-3
-are ``euler_from_dcm(R.T)`` (:func:`to_euler`).
+are ``euler_from_dcm(R.T)`` (``cosim.recorded.quaternion_to_euler``).
 
 Frames of the libraries and how they are converted (checked empirically by
 ``tests/test_peers.py`` on noise-free data of known attitude):
@@ -112,7 +112,6 @@ from scipy.spatial.transform import Rotation
 
 from estimator import alignment
 from estimator.model import D
-from estimator.rotations import euler_from_dcm
 
 #: Maps earth-frame coordinates of each library frame into ENU: ``v_enu = M v_frame``.
 EARTH_TO_ENU = {
@@ -158,11 +157,6 @@ def matrix_to_wxyz(R: np.ndarray) -> np.ndarray:
 def frame_to_enu(q: np.ndarray, frame: str) -> np.ndarray:
     """Body-to-``frame`` quaternions [w, x, y, z] -> body-to-ENU quaternions."""
     return matrix_to_wxyz(EARTH_TO_ENU[frame] @ wxyz_to_matrix(q))
-
-
-def to_euler(quaternion_enu: np.ndarray) -> np.ndarray:
-    """Euler angles 1-2-3 (N, 3) of body-to-ENU quaternions: ``euler_from_dcm(R.T)``."""
-    return euler_from_dcm(np.swapaxes(wxyz_to_matrix(quaternion_enu), -1, -2))
 
 
 def triad(acc: np.ndarray, mag: np.ndarray) -> np.ndarray:

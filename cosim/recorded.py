@@ -167,14 +167,15 @@ def read_csv(path: Path) -> Recording:
         quaternion = np.column_stack([table[k] for k in QUATERNION])
     elif all(k in table for k in EULER):
         euler = np.column_stack([table[k] for k in EULER])
-        quaternion = _euler_to_quaternion(euler)
+        quaternion = euler_to_quaternion(euler)
     else:
         quaternion = None
     return Recording(time, np.column_stack([table[k] for k in SENSORS]), valid["acc_valid"],
                      valid["mag_valid"], quaternion, np.ones(n, bool), path.name)
 
 
-def _euler_to_quaternion(euler: np.ndarray) -> np.ndarray:
+def euler_to_quaternion(euler: np.ndarray) -> np.ndarray:
+    """Body-to-ENU unit quaternions [w, x, y, z] of Euler angles 1-2-3 (rad); NaN stays NaN."""
     good = np.all(np.isfinite(euler), axis=1)
     quaternion = np.full((len(euler), 4), np.nan)
     if good.any():

@@ -14,6 +14,7 @@ import pytest
 from truth import MAG_REF, generate
 
 from cosim import peers
+from cosim.recorded import quaternion_to_euler
 from estimator.metrics import attitude_error_angle
 from estimator.model import D
 
@@ -39,7 +40,7 @@ def biased():
 
 
 def _errors_deg(result, truth) -> np.ndarray:
-    euler = peers.to_euler(peers.align_to_ours(result.quaternion))
+    euler = quaternion_to_euler(peers.align_to_ours(result.quaternion))
     return np.degrees(attitude_error_angle(euler, truth.euler))
 
 
@@ -76,7 +77,7 @@ def test_triad_and_frames(unbiased):
         q = peers.initial_quaternion(unbiased.acc[0], unbiased.mag[0], frame)
         back = peers.wxyz_to_matrix(peers.frame_to_enu(q, frame))[0]
         assert np.allclose(back, body_to_enu, atol=1e-9)
-    assert np.allclose(peers.to_euler(peers.matrix_to_wxyz(body_to_enu[None])),
+    assert np.allclose(quaternion_to_euler(peers.matrix_to_wxyz(body_to_enu[None])),
                        unbiased.euler[:1], atol=1e-9)
 
 
