@@ -38,18 +38,16 @@ class CDEKF(GaussianFilter):
 
     def innovation(self, y: np.ndarray, rows: np.ndarray) -> Innovation:
         y_hat, H = self.model.h_and_H(self.x)
-        H = H[rows]
-        R = self.model.R_rows(rows)
-        Pxy = self.P @ H.T
-        return Innovation(rows=rows, y=y[rows], y_hat=y_hat[rows], S=H @ Pxy + R, Pxy=Pxy, R=R, H=H)
+        return self._linearized(rows, y[rows], y_hat[rows], H[rows], self.model.R_rows(rows))
 
     def innovation_of(self, measurement: Measurement) -> Innovation:
         y_hat, H = measurement.h_and_H(self.x)
-        R = measurement.R
+        return self._linearized(measurement.rows, measurement.y, y_hat, H, measurement.R)
+
+    def _linearized(self, rows, y, y_hat, H, R) -> Innovation:
+        """The innovation of the measurement linearised at ``x``: ``S = H P H' + R``."""
         Pxy = self.P @ H.T
-        return Innovation(
-            rows=measurement.rows, y=measurement.y, y_hat=y_hat, S=H @ Pxy + R, Pxy=Pxy, R=R, H=H
-        )
+        return Innovation(rows=rows, y=y, y_hat=y_hat, S=H @ Pxy + R, Pxy=Pxy, R=R, H=H)
 
     def _posterior_covariance(self, K: np.ndarray, innovation: Innovation) -> np.ndarray:
         """Joseph form ``(I - K H) P (I - K H)' + K R K'``."""
