@@ -40,6 +40,21 @@ _libc.free.argtypes = [ctypes.c_void_p]
 #: Whether this process has loaded a pythonfmu library (see ``exit_process``).
 _loaded = False
 
+#: Log messages per instance name. fmpy's native logger proxy (it formats the
+#: variadic message) keeps one callback for the whole process, the last one
+#: registered, so one logger serves every instance and files each message
+#: under the instance name the FMU passes; instance names must be unique.
+_MESSAGES: dict[str, list[str]] = {}
+
+
+def _log(_env, instance: bytes, status: int, category: bytes, message: bytes) -> None:
+    name = instance.decode(errors="replace")
+    label = _STATUS[status] if status < len(_STATUS) else str(status)
+    _MESSAGES.setdefault(name, []).append(f"[{label}] {name}: {message.decode(errors='replace')}")
+
+
+_LOGGER = fmi2CallbackLoggerTYPE(_log)
+
 
 def exit_process(code: int) -> None:
     """End the process with ``code``, skipping the exit handlers if an FMU was loaded.
@@ -124,14 +139,9 @@ class Slave:
         self.fmu.instantiate(callbacks=self._callbacks, loggingOn=logging)
 
     def _make_callbacks(self) -> fmi2CallbackFunctions:
-        def logger(_env, instance, status, category, message) -> None:
-            self.messages.append(
-                f"[{_STATUS[status] if status < len(_STATUS) else status}] "
-                f"{instance.decode(errors='replace')}: {message.decode(errors='replace')}"
-            )
-
+        _MESSAGES[self.fmu.instanceName] = self.messages
         callbacks = fmi2CallbackFunctions()
-        callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+        callbacks.logger = _LOGGER
         callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(_libc.calloc)
         callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(_libc.free)
         addLoggerProxy(ctypes.byref(callbacks))

@@ -83,6 +83,8 @@ def test_replay_of_a_broad_slice_prints_its_metrics(fmu_dir, tmp_path, trial):
     (("run", "--scenario", "99"), "invalid choice"),
     (("run", "--set", "no_such_parameter=1", "--duration", "1"), "no_such_parameter"),
     (("run", "--set", "acc_noise_std=-1", "--duration", "1"), "acc_noise_std must be"),
+    # The plant fails while estimator instances exist too: its own message must still show.
+    (("run", "--plant-set", "mag_noise_std=-1", "--duration", "1"), "mag_noise_std: expected"),
     (("replay", "/no/such/file.csv"), "no such file"),
     (("montecarlo", "--runs", "0"), "runs must be >= 1"),
 ])
