@@ -29,7 +29,7 @@ import numpy as np
 from estimator.metrics import chi2_mean_bounds, state_error
 
 from .master import CosimConfig, cosimulate
-from .results import WARMUP, summarize
+from .results import diagonal_nees, scored, summarize
 
 
 @dataclass(frozen=True)
@@ -81,11 +81,9 @@ def run_one(config: CosimConfig, blobs: dict[str, bytes]) -> dict[str, Any]:
     """One run: its per-filter summaries and NEES time series (plain data, picklable)."""
     paths = _fmu_files(blobs)
     run = cosimulate(config, paths["AttitudeEstimator"], paths["DronePlant"])
-    keep = run.time >= min(WARMUP, run.time[-1] / 2)
-    nees = {}
-    for name, estimate in run.estimates.items():
-        error = state_error(estimate.x[keep], run.true_state[keep])
-        nees[name] = np.sum((error / estimate.std[keep]) ** 2, axis=1)
+    keep = scored(run.time)
+    nees = {name: diagonal_nees(state_error(e.x[keep], run.true_state[keep]), e.std[keep])
+            for name, e in run.estimates.items()}
     return {"seed": config.seed, "summaries": {k: asdict(v) for k, v in summarize(run).items()},
             "nees": nees}
 

@@ -37,6 +37,7 @@ from estimator.rotations import euler_from_dcm
 
 from .fmu import Slave
 from .master import ESTIMATE, SENSORS, Estimate
+from .results import write_columns
 
 QUATERNION = ("quat_w", "quat_x", "quat_y", "quat_z")
 EULER = ("true_phi", "true_theta", "true_psi")
@@ -245,14 +246,8 @@ def write_replay_csv(recording: Recording, estimates: dict[str, Estimate], path:
 
     Estimator columns are prefixed by the filter (``ekf.phi``, ``ekf.status``).
     """
-    names = ["time", *SENSORS]
-    columns = [recording.time, *recording.sensors.T]
+    names, columns = ["time", *SENSORS], [recording.time, *recording.sensors.T]
     if recording.quaternion is not None:
         names += list(EULER)
         columns += list(recording.true_euler.T)
-    for name, estimate in estimates.items():
-        names += [f"{name}.{n}" for n in (*ESTIMATE, "status")]
-        columns += [*estimate.x.T, *estimate.std.T, estimate.nis, estimate.status]
-    fmt = ["%d" if n.endswith(".status") else "%.17g" for n in names]
-    np.savetxt(path, np.column_stack(columns), delimiter=",", header=",".join(names),
-               comments="", fmt=fmt)
+    write_columns(path, names, columns, estimates)

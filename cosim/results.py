@@ -10,7 +10,7 @@ import numpy as np
 
 from estimator.metrics import attitude_error_angle, rmse, state_error
 
-from .master import ESTIMATE, SENSORS, TRUTH, Run
+from .master import ESTIMATE, SENSORS, TRUTH, Estimate, Run
 
 #: s, the start of a run left out of the statistics (initial convergence).
 WARMUP = 5.0
@@ -45,9 +45,19 @@ class Summary:
     step_us: float
 
 
+def scored(time: np.ndarray, warmup: float = WARMUP) -> np.ndarray:
+    """Mask of the samples a run is scored on: ``time >= warmup`` (the second half if shorter)."""
+    return time >= min(warmup, time[-1] / 2)
+
+
+def diagonal_nees(error: np.ndarray, std: np.ndarray) -> np.ndarray:
+    """(N,) NEES of 6-state errors with the diagonal covariance ``std**2`` (the FMU's outputs)."""
+    return np.sum((error / std) ** 2, axis=1)
+
+
 def summarize(run: Run, warmup: float = WARMUP) -> dict[str, Summary]:
-    """A ``Summary`` per filter of ``run``, over ``time >= warmup`` (all of it if shorter)."""
-    keep = run.time >= min(warmup, run.time[-1] / 2)
+    """A ``Summary`` per filter of ``run``, over its ``scored`` samples."""
+    keep = scored(run.time, warmup)
     truth = run.true_state[keep]
     summaries = {}
     for name, estimate in run.estimates.items():
@@ -63,7 +73,7 @@ def summarize(run: Run, warmup: float = WARMUP) -> dict[str, Summary]:
             rmse_psi=float(angles[2]),
             rmse_bias=float(np.degrees(rmse(error[:, 3:].ravel()))),
             max_error=float(total.max()),
-            nees=float(np.mean(np.sum((error / std) ** 2, axis=1))),
+            nees=float(np.mean(diagonal_nees(error, std))),
             within_3sigma=float(np.mean(np.abs(error[:, :3]) <= 3 * std[:, :3])),
             step_us=estimate.step_time * 1e6,
         )
@@ -106,6 +116,21 @@ def write_summaries(summaries: dict[str, Summary], path: Path) -> None:
             writer.writerow(asdict(summary))
 
 
+def write_columns(path: Path, names: list[str], columns: list[np.ndarray],
+                  estimates: dict[str, Estimate]) -> None:
+    """CSV of ``columns`` (headed ``names``), then each filter's outputs prefixed by its name.
+
+    ``status`` columns are written as integers, everything else with 17 digits.
+    """
+    names, columns = list(names), list(columns)
+    for filter_name, estimate in estimates.items():
+        names += [f"{filter_name}.{n}" for n in (*ESTIMATE, "status")]
+        columns += [*estimate.x.T, *estimate.std.T, estimate.nis, estimate.status]
+    fmt = ["%d" if name.endswith(".status") else "%.17g" for name in names]
+    np.savetxt(path, np.column_stack(columns), delimiter=",", header=",".join(names),
+               comments="", fmt=fmt)
+
+
 def write_csv(run: Run, path: Path) -> None:
     """Every communication point as one CSV row: ``time`` first, then the FMU variable names.
 
@@ -114,12 +139,5 @@ def write_csv(run: Run, path: Path) -> None:
     (``ekf.phi``, ``ukf.std_psi``, ``enkf.status``) as in a Modelica result
     where each FMU instance is a component. ``fmpy.util.read_csv`` reads it.
     """
-    names = ["time", *SENSORS, *TRUTH]
-    columns = [run.time, *run.sensors.T, *(run.truth[n] for n in TRUTH)]
-    for filter_name, estimate in run.estimates.items():
-        values = [*estimate.x.T, *estimate.std.T, estimate.nis]
-        names += [f"{filter_name}.{n}" for n in (*ESTIMATE, "status")]
-        columns += [*values, estimate.status]
-    table = np.column_stack(columns)
-    fmt = ["%d" if name.endswith(".status") else "%.17g" for name in names]
-    np.savetxt(path, table, delimiter=",", header=",".join(names), comments="", fmt=fmt)
+    write_columns(path, ["time", *SENSORS, *TRUTH],
+                  [run.time, *run.sensors.T, *(run.truth[n] for n in TRUTH)], run.estimates)
