@@ -212,15 +212,16 @@ def _replay(args: argparse.Namespace) -> None:
         parameters["filter"] = FILTERS.index(name) + 1
         estimates[name] = replay(recording, estimator_fmu, parameters, f"replay_{name}")
     truth = recording.true_euler
-    rows = []
     for name, estimate in estimates.items():
         flags = {flag.name: int(np.count_nonzero(estimate.status & flag)) for flag in Status}
         line = f"{name:>5}: {estimate.step_time * 1e6:.0f} us/step"
         if truth is not None:
             errors = broad_errors(estimate.x[:, :3], recording.quaternion, recording.scored)
-            rows.append((name, errors))
-            line += ("  RMSE total {total:.2f} deg, heading {heading:.2f} deg, "
-                     "inclination {inclination:.2f} deg").format(**errors)
+            if errors is None:
+                line += "  nothing scored (no scored sample with a finite truth)"
+            else:
+                line += ("  RMSE total {total:.2f} deg, heading {heading:.2f} deg, "
+                         "inclination {inclination:.2f} deg").format(**errors)
         flagged = ", ".join(f"{k} {v}" for k, v in flags.items() if v)
         print(line + (f"  (flags: {flagged})" if flagged else ""))
     args.out.mkdir(parents=True, exist_ok=True)

@@ -131,7 +131,7 @@ def _score(recording, euler_true, bias_true, euler, bias, std=None) -> dict[str,
 
     out = dict.fromkeys(METRICS, np.nan)
     good = recording.scored & np.all(np.isfinite(recording.quaternion), axis=1)
-    out.update(broad_errors(euler, recording.quaternion, good))
+    out.update(broad_errors(euler, recording.quaternion, good) or {})
     error = euler_error(euler[good], euler_true[good])
     if bias_true is not None:  # plant: Euler angles are far from the singularity
         for name, column in zip(("roll", "pitch", "yaw"), error.T, strict=True):

@@ -219,16 +219,17 @@ def replay(recording: Recording, estimator_fmu: Path, parameters: dict[str, Any]
 
 
 def broad_errors(euler: np.ndarray, quaternion: np.ndarray,
-                 scored: np.ndarray) -> dict[str, float]:
+                 scored: np.ndarray) -> dict[str, float] | None:
     """BROAD's metrics (deg RMSE): total, heading and inclination error.
 
     ``q_err = q_est * conj(q_true)`` with both body-to-ENU; total ``2 acos|w|``,
     heading ``2 atan|z / w|``, inclination ``2 acos sqrt(w^2 + z^2)``, over the
-    ``scored`` samples with finite truth.
+    ``scored`` samples with finite truth. None when there is no such sample (a
+    slice of a trial's initial rest, say): nothing can be scored.
     """
     good = scored & np.all(np.isfinite(quaternion), axis=1) & np.all(np.isfinite(euler), axis=1)
     if not good.any():
-        raise RecordingError("no scored sample has a finite truth")
+        return None
     estimated = Rotation.from_matrix(np.swapaxes(D(euler[good]), -1, -2))
     true = Rotation.from_quat(quaternion[good][:, [1, 2, 3, 0]])
     x, y, z, w = (estimated * true.inv()).as_quat().T

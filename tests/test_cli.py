@@ -12,6 +12,8 @@ import numpy as np
 import pytest
 from truth import generate
 
+from cosim.recorded import read
+
 BROAD = Path(__file__).resolve().parents[2] / "shared" / "data" / "broad"
 TRIALS = sorted(BROAD.glob("*.hdf5")) if BROAD.is_dir() else []
 
@@ -64,10 +66,20 @@ def test_replay_of_a_csv_recording_with_truth(fmu_dir, tmp_path):
 @pytest.mark.skipif(not TRIALS, reason=f"BROAD recordings not found in {BROAD}")
 @pytest.mark.parametrize("trial", TRIALS, ids=lambda p: p.stem)
 def test_replay_of_a_broad_slice_prints_its_metrics(fmu_dir, tmp_path, trial):
-    # The first 45 s: the device at rest, then the start of the scored movement.
+    # The first 45 s: the device at rest, then (in most trials) the start of the scored
+    # movement. Trials that rest longer have nothing to score in the slice: the replay still
+    # writes its estimates and says so.
+    recording = read(trial).slice(0.0, 45.0)
+    scored = recording.scored & np.all(np.isfinite(recording.quaternion), axis=1)
     result = cli("replay", trial, "--stop", 45, "--out", tmp_path, "--no-plots",
                  "--fmu-dir", fmu_dir)
     assert result.returncode == 0, result.stderr
+    estimates = np.genfromtxt(tmp_path / f"replay_{trial.stem}.csv", delimiter=",", names=True,
+                              deletechars="")
+    assert len(estimates) == len(recording.time) and np.all(np.isfinite(estimates["ekf.phi"]))
+    if not scored.any():
+        assert "nothing scored" in result.stdout and "RMSE" not in result.stdout
+        return
     line = result.stdout.split("RMSE total ")[1]
     total = float(line.split()[0])
     heading = float(line.split("heading ")[1].split()[0])
