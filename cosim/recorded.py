@@ -1,4 +1,4 @@
-"""Recorded sensor data: the CSV and BROAD HDF5 readers, replay through the FMU, BROAD metrics.
+"""Recorded sensor data: the CSV, BROAD HDF5 and PX4 readers, replay through the FMU, metrics.
 
 CSV format (one header line of column names, comma separated, ``#`` lines ignored):
 
@@ -17,7 +17,8 @@ column                         unit      meaning
 
 Empty cells and ``nan`` are allowed (missing samples): the estimator skips
 them and flags ``status`` bit 4. BROAD files (``*.hdf5``, see
-``../shared/data/broad/README.md``) are read with h5py.
+``../shared/data/broad/README.md``) are read with h5py, PX4 flight logs
+(``*.ulg``) by ``cosim.px4``.
 """
 
 from __future__ import annotations
@@ -25,7 +26,8 @@ from __future__ import annotations
 import csv
 import math
 import time as clock
-from dataclasses import dataclass
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -41,6 +43,10 @@ from .results import write_columns
 
 QUATERNION = ("quat_w", "quat_x", "quat_y", "quat_z")
 EULER = ("true_phi", "true_theta", "true_psi")
+#: ``Recording.reference`` values: an attitude measured independently of the sensors
+#: (optical tracking, a simulation), or the flight controller's own estimate from them.
+TRUTH = "truth"
+AUTOPILOT = "autopilot estimate"
 
 
 class RecordingError(ValueError):
@@ -56,9 +62,13 @@ class Recording:
     time : (N,) s.
     sensors : (N, 9) gyro (rad/s), acc (m/s^2), mag (uT), body axes.
     acc_valid, mag_valid : (N,) bool.
-    quaternion : (N, 4) true body-to-ENU quaternion [w, x, y, z] (NaN where unknown), or None.
+    quaternion : (N, 4) reference body-to-ENU quaternion [w, x, y, z] (NaN where unknown),
+        or None.
     scored : (N,) bool, the samples over which errors are scored.
     name : where it came from.
+    reference : what ``quaternion`` is, ``TRUTH`` or ``AUTOPILOT`` (an onboard
+        estimate: differences to it are agreement, not errors).
+    notes : what the reader noticed (sensor instance chosen, truncation, ...), one line each.
     """
 
     time: np.ndarray
@@ -68,10 +78,12 @@ class Recording:
     quaternion: np.ndarray | None
     scored: np.ndarray
     name: str
+    reference: str = TRUTH
+    notes: tuple[str, ...] = ()
 
     @property
     def true_euler(self) -> np.ndarray | None:
-        """(N, 3) true Euler angles 1-2-3 (rad; NaN where unknown), or None."""
+        """(N, 3) Euler angles 1-2-3 (rad; NaN where unknown) of the reference, or None."""
         if self.quaternion is None:
             return None
         return quaternion_to_euler(self.quaternion)
@@ -83,9 +95,9 @@ class Recording:
         if keep.sum() < 2:
             raise RecordingError(f"{self.name}: fewer than 2 samples between {start} and {stop} s")
         pick = lambda a: None if a is None else a[keep]  # noqa: E731
-        return Recording(self.time[keep], self.sensors[keep], self.acc_valid[keep],
-                         self.mag_valid[keep], pick(self.quaternion), self.scored[keep],
-                         self.name)
+        return replace(self, time=self.time[keep], sensors=self.sensors[keep],
+                       acc_valid=self.acc_valid[keep], mag_valid=self.mag_valid[keep],
+                       quaternion=pick(self.quaternion), scored=self.scored[keep])
 
 
 def quaternion_to_euler(quaternion: np.ndarray) -> np.ndarray:
@@ -99,11 +111,21 @@ def quaternion_to_euler(quaternion: np.ndarray) -> np.ndarray:
     return euler
 
 
-def read(path: Path | str) -> Recording:
-    """Read a CSV or BROAD HDF5 recording (by extension)."""
+def read(path: Path | str, *, mag_instance: int | None = None) -> Recording:
+    """Read a CSV, BROAD HDF5 or PX4 ULog (``.ulg``) recording (by extension).
+
+    ``mag_instance``: PX4 logs only, the ``vehicle_magnetometer`` instance to
+    use (default: the one the autopilot selected; ``cosim.px4``).
+    """
     path = Path(path)
     if not path.is_file():
         raise RecordingError(f"no such file: {path}")
+    if path.suffix.lower() == ".ulg":
+        from .px4 import read_ulog
+
+        return read_ulog(path, mag_instance=mag_instance)
+    if mag_instance is not None:
+        raise RecordingError(f"{path}: a magnetometer instance applies to PX4 logs (.ulg) only")
     if path.suffix.lower() in (".hdf5", ".h5"):
         return read_broad(path)
     return read_csv(path)
@@ -186,8 +208,12 @@ def euler_to_quaternion(euler: np.ndarray) -> np.ndarray:
 
 
 def replay(recording: Recording, estimator_fmu: Path, parameters: dict[str, Any],
-           instance: str = "replay") -> Estimate:
-    """Run the estimator FMU over ``recording``; row ``i`` is the estimate at ``time[i]``."""
+           instance: str = "replay",
+           progress: Callable[[Iterable[int]], Iterable[int]] = iter) -> Estimate:
+    """Run the estimator FMU over ``recording``; row ``i`` is the estimate at ``time[i]``.
+
+    ``progress`` wraps the loop over the samples (a progress bar, say).
+    """
     slave = Slave(estimator_fmu, instance)
     try:
         slave.setup(float(recording.time[0]), parameters)
@@ -201,7 +227,7 @@ def replay(recording: Recording, estimator_fmu: Path, parameters: dict[str, Any]
         flags.set(valid[0])
         slave.exit_initialization()
         elapsed = 0.0
-        for i in range(n):
+        for i in progress(range(n)):
             values[i] = outputs.get()
             status[i] = status_of.get()[0]
             if i == n - 1:
@@ -242,13 +268,27 @@ def broad_errors(euler: np.ndarray, quaternion: np.ndarray,
     return {"total": rms(total), "heading": rms(heading), "inclination": rms(inclination)}
 
 
-def write_replay_csv(recording: Recording, estimates: dict[str, Estimate], path: Path) -> None:
-    """The replay as CSV: ``time``, the inputs, the truth if any, then per filter its outputs.
+def gaps(time: np.ndarray, longer_than: float) -> tuple[int, float, float]:
+    """Holes between samples: (count longer than ``longer_than``, longest, its start).
 
-    Estimator columns are prefixed by the filter (``ekf.phi``, ``ekf.status``).
+    Times in s; the start of the longest is counted from the first sample.
+    """
+    steps = np.diff(time)
+    longest = int(np.argmax(steps))
+    return (int(np.count_nonzero(steps > longer_than)), float(steps[longest]),
+            float(time[longest] - time[0]))
+
+
+def write_replay_csv(recording: Recording, estimates: dict[str, Estimate], path: Path) -> None:
+    """The replay as CSV: ``time``, the inputs, the reference if any, then per filter its outputs.
+
+    The reference is ``true_phi, true_theta, true_psi``, or ``autopilot_phi`` ...
+    for an onboard estimate (``AUTOPILOT``). Estimator columns are prefixed by
+    the filter (``ekf.phi``, ``ekf.status``).
     """
     names, columns = ["time", *SENSORS], [recording.time, *recording.sensors.T]
     if recording.quaternion is not None:
-        names += list(EULER)
+        prefix = "true" if recording.reference == TRUTH else "autopilot"
+        names += [f"{prefix}_{angle}" for angle in ("phi", "theta", "psi")]
         columns += list(recording.true_euler.T)
     write_columns(path, names, columns, estimates)
