@@ -1,11 +1,15 @@
 """PNG plots of a co-simulation or replay (matplotlib, no display needed).
 
-- ``euler.png``: true and estimated Euler angles;
+- ``euler.png``: true and estimated Euler angles (a line breaks where an
+  angle wraps at +-180 deg instead of crossing the panel);
 - ``errors.png``: estimation errors with the filter's +-3 sigma band, one
   column per filter (side by side when several run);
 - ``bias.png``: true and estimated gyro bias;
 - ``nis.png``: NIS of each update with the 95 % band of chi-square(6) (both
   sensors updating; fewer rows updating give smaller values).
+
+The reference drawn as "true" can carry another label (``reference``): a PX4
+log's is the autopilot's own estimate, and its "errors" are differences to it.
 """
 
 from __future__ import annotations
@@ -26,17 +30,19 @@ ANGLES = ("phi", "theta", "psi")
 
 
 def plot_all(time: np.ndarray, estimates: dict, truth: np.ndarray | None, folder: Path,
-             prefix: str = "") -> list[Path]:
+             prefix: str = "", reference: str = "true") -> list[Path]:
     """Write the plots for ``estimates`` (filter name -> object with x, std, nis).
 
     ``truth`` is the (N, 6) true state (rad, rad/s), or (N, 3) angles only,
     or None (recorded data without truth: estimates and NIS only).
+    ``reference`` labels it: "true", or e.g. "autopilot estimate".
     """
     folder.mkdir(parents=True, exist_ok=True)
-    paths = [_euler(time, estimates, truth, folder / f"{prefix}euler.png")]
+    paths = [_euler(time, estimates, truth, reference, folder / f"{prefix}euler.png")]
     if truth is not None:
-        paths.append(_errors(time, estimates, truth, folder / f"{prefix}errors.png"))
-    paths.append(_bias(time, estimates, truth, folder / f"{prefix}bias.png"))
+        paths.append(_errors(time, estimates, truth, reference,
+                             folder / f"{prefix}errors.png"))
+    paths.append(_bias(time, estimates, truth, reference, folder / f"{prefix}bias.png"))
     paths.append(_nis(time, estimates, folder / f"{prefix}nis.png"))
     return paths
 
@@ -48,14 +54,29 @@ def _save(figure, path: Path) -> Path:
     return path
 
 
-def _true_and_estimated(time, estimates, truth, first: int, labels, title, path) -> Path:
-    """Three stacked panels: columns ``first .. first + 2`` of the truth and of each ``x``."""
+def break_at_wraps(time: np.ndarray, degrees: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``time, degrees`` with a NaN inserted wherever an angle jumps by more than 180 deg.
+
+    An angle in (-180, 180] that wraps would otherwise be drawn as a vertical
+    line across the panel; matplotlib breaks the line at the NaN instead.
+    """
+    jumps = np.nonzero(np.abs(np.diff(degrees)) > 180.0)[0] + 1
+    return np.insert(np.asarray(time, float), jumps, np.nan), np.insert(degrees, jumps, np.nan)
+
+
+def _true_and_estimated(time, estimates, truth, reference, first: int, labels, title, path,
+                        angles: bool) -> Path:
+    """Three stacked panels: columns ``first .. first + 2`` of the truth and of each ``x``.
+
+    ``angles``: the values wrap at +-180 deg (lines break there).
+    """
+    line = break_at_wraps if angles else lambda t, y: (t, y)
     figure, axes = plt.subplots(3, 1, sharex=True, figsize=(10, 7))
     for i, (ax, label) in enumerate(zip(axes, labels, strict=True)):
         if truth is not None and truth.shape[1] > first + i:
-            ax.plot(time, np.degrees(truth[:, first + i]), "k", lw=1.5, label="true")
+            ax.plot(*line(time, np.degrees(truth[:, first + i])), "k", lw=1.5, label=reference)
         for name, estimate in estimates.items():
-            ax.plot(time, np.degrees(estimate.x[:, first + i]), lw=0.9, label=name)
+            ax.plot(*line(time, np.degrees(estimate.x[:, first + i])), lw=0.9, label=name)
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
     axes[0].legend(loc="upper right", ncol=4)
@@ -64,18 +85,19 @@ def _true_and_estimated(time, estimates, truth, first: int, labels, title, path)
     return _save(figure, path)
 
 
-def _euler(time, estimates, truth, path) -> Path:
-    return _true_and_estimated(time, estimates, truth, 0, [f"{a} [deg]" for a in ANGLES],
-                               "Euler angles 1-2-3: true and estimated", path)
+def _euler(time, estimates, truth, reference, path) -> Path:
+    return _true_and_estimated(time, estimates, truth, reference, 0,
+                               [f"{a} [deg]" for a in ANGLES],
+                               f"Euler angles 1-2-3: {reference} and estimated", path, angles=True)
 
 
-def _bias(time, estimates, truth, path) -> Path:
-    return _true_and_estimated(time, estimates, truth, 3,
+def _bias(time, estimates, truth, reference, path) -> Path:
+    return _true_and_estimated(time, estimates, truth, reference, 3,
                                [f"bias_{a} [deg/s]" for a in "xyz"],
-                               "Gyro bias: true and estimated", path)
+                               f"Gyro bias: {reference} and estimated", path, angles=False)
 
 
-def _errors(time, estimates, truth, path) -> Path:
+def _errors(time, estimates, truth, reference, path) -> Path:
     columns = len(estimates)
     figure, axes = plt.subplots(3, columns, sharex=True, sharey="row",
                                 figsize=(4 + 3.5 * columns, 7), squeeze=False)
@@ -86,11 +108,13 @@ def _errors(time, estimates, truth, path) -> Path:
             ax = axes[i, j]
             ax.fill_between(time, -bound[:, i], bound[:, i], color="C0", alpha=0.2,
                             label="+-3 sigma")
-            ax.plot(time, error[:, i], "C3", lw=0.8, label="error")
+            ax.plot(time, error[:, i], "C3", lw=0.8,
+                    label="error" if reference == "true" else "difference")
             ax.grid(alpha=0.3)
             if j == 0:
-                ax.set_ylabel(f"{angle} error [deg]")
-        axes[0, j].set_title(name)
+                ax.set_ylabel(f"{angle} error [deg]" if reference == "true"
+                              else f"{angle} difference [deg]")
+        axes[0, j].set_title(name if reference == "true" else f"{name} minus {reference}")
         axes[-1, j].set_xlabel("time [s]")
     axes[0, 0].legend(loc="upper right")
     # The first seconds (alignment, wrong initial bias) would dwarf the rest.
