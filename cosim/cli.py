@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import argparse
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -54,6 +54,16 @@ def _count(text: str) -> int:
     if value < 0:
         raise argparse.ArgumentTypeError(f"must be >= 0, got {value}")
     return value
+
+
+def _progress(description: str, total: int) -> Callable[[Iterable], Iterable]:
+    """A tqdm progress bar on stderr when it is a terminal; otherwise the iterable as it is."""
+    if not sys.stderr.isatty():
+        return iter
+    from tqdm import tqdm
+
+    return lambda iterable: tqdm(iterable, total=total, desc=description, file=sys.stderr,
+                                 leave=False)
 
 
 def _filters(choice: str) -> tuple[str, ...]:
@@ -102,10 +112,12 @@ def make_parser() -> argparse.ArgumentParser:
 
     replay = commands.add_parser(
         "replay", help="run the estimator FMU over a recorded sensor file",
-        description="Replay a CSV (format in cosim/recorded.py and the README) or BROAD HDF5 "
-                    "recording through AttitudeEstimator.fmu; with truth, print BROAD's "
-                    "error metrics.")
-    replay.add_argument("file", type=Path, help="recording: .csv, or .hdf5 (BROAD)")
+        description="Replay a CSV (format in cosim/recorded.py and the README), BROAD HDF5 "
+                    "or PX4 ULog recording through AttitudeEstimator.fmu; with truth, print "
+                    "BROAD's error metrics; with a PX4 log, the differences to the "
+                    "autopilot's own estimate.")
+    replay.add_argument("file", type=Path,
+                        help="recording: .csv, .hdf5 (BROAD) or .ulg (PX4 flight log)")
     replay.add_argument("--start", type=float, default=0.0,
                         help="s from the first sample, start of the slice (default: 0)")
     replay.add_argument("--stop", type=_positive, default=None,
@@ -116,6 +128,15 @@ def make_parser() -> argparse.ArgumentParser:
     replay.add_argument("--noise-from-data", type=_positive, metavar="SECONDS", default=None,
                         help="estimate the noise parameters and initial gyro bias from the "
                              "first SECONDS of the recording (the device must be at rest)")
+    replay.add_argument("--mag-instance", type=_count, metavar="N", default=None,
+                        help="PX4 logs: the vehicle_magnetometer instance (multi_id) to use "
+                             "(default: the one the autopilot selected, else 0)")
+    replay.add_argument("--max-gap", type=_positive, metavar="SECONDS", default=0.1,
+                        help="report holes between samples longer than this "
+                             "(default: %(default)s s)")
+    replay.add_argument("--warmup", type=_count, metavar="SECONDS", default=5,
+                        help="PX4 logs: the first SECONDS are left out of the comparison with "
+                             "the autopilot's estimate (default: %(default)s)")
     _common(replay)
 
     mc = commands.add_parser("montecarlo", help="seeded co-simulation campaign per filter",
@@ -165,7 +186,8 @@ def _run(args: argparse.Namespace) -> None:
                          noise=not args.ideal_sensors, plant_parameters=dict(args.plant_set),
                          estimator_parameters=dict(args.estimator_set))
     estimator_fmu, plant_fmu = _fmus(args.fmu_dir)
-    run = cosimulate(config, estimator_fmu, plant_fmu)
+    run = cosimulate(config, estimator_fmu, plant_fmu, _progress("co-simulation",
+                                                                 config.steps + 1))
     summaries = summarize(run)
     steps = config.steps
     print(f"Scenario {args.scenario} ({SCENARIOS[args.scenario].name}), {duration:g} s at "
@@ -186,12 +208,12 @@ def _run(args: argparse.Namespace) -> None:
 def _replay(args: argparse.Namespace) -> None:
     import numpy as np
 
-    from estimator import Status
-
     from .noise import noise_parameters
-    from .recorded import broad_errors, read, replay, write_replay_csv
+    from .recorded import TRUTH, gaps, read, replay, write_replay_csv
 
-    recording = read(args.file)
+    recording = read(args.file, mag_instance=args.mag_instance)
+    for note in recording.notes:
+        print(f"{recording.name}: {note}")
     if args.start or args.stop:
         recording = recording.slice(args.start, args.stop or np.inf)
     parameters: dict[str, Any] = {"mag_ref_from_data": args.mag_ref is None}
@@ -207,23 +229,20 @@ def _replay(args: argparse.Namespace) -> None:
     estimator_fmu, _ = _fmus(args.fmu_dir)
     duration = recording.time[-1] - recording.time[0]
     print(f"{recording.name}: {len(recording.time)} samples, {duration:.1f} s")
+    count, longest, at = gaps(recording.time, args.max_gap)
+    if count:
+        print(f"{recording.name}: {count} gap(s) between samples longer than {args.max_gap:g} s, "
+              f"the longest {longest:.3f} s at {at:.1f} s")
     estimates = {}
     for name in _filters(args.filter):
         parameters["filter"] = FILTERS.index(name) + 1
-        estimates[name] = replay(recording, estimator_fmu, parameters, f"replay_{name}")
-    truth = recording.true_euler
+        estimates[name] = replay(recording, estimator_fmu, parameters, f"replay_{name}",
+                                 _progress(name, len(recording.time)))
+    if recording.reference != TRUTH and recording.quaternion is not None:
+        print(f"Differences to the {recording.reference} (a reference, not the truth), after "
+              f"the first {args.warmup} s, heading offset (declination) removed:")
     for name, estimate in estimates.items():
-        flags = {flag.name: int(np.count_nonzero(estimate.status & flag)) for flag in Status}
-        line = f"{name:>5}: {estimate.step_time * 1e6:.0f} us/step"
-        if truth is not None:
-            errors = broad_errors(estimate.x[:, :3], recording.quaternion, recording.scored)
-            if errors is None:
-                line += "  nothing scored (no scored sample with a finite truth)"
-            else:
-                line += ("  RMSE total {total:.2f} deg, heading {heading:.2f} deg, "
-                         "inclination {inclination:.2f} deg").format(**errors)
-        flagged = ", ".join(f"{k} {v}" for k, v in flags.items() if v)
-        print(line + (f"  (flags: {flagged})" if flagged else ""))
+        print(_replay_line(name, estimate, recording, args.warmup))
     args.out.mkdir(parents=True, exist_ok=True)
     csv_path = args.out / f"replay_{Path(recording.name).stem}.csv"
     write_replay_csv(recording, estimates, csv_path)
@@ -231,29 +250,53 @@ def _replay(args: argparse.Namespace) -> None:
     if not args.no_plots:
         from .plots import plot_all
 
-        written += plot_all(recording.time - recording.time[0], estimates, truth, args.out,
-                            prefix=f"replay_{Path(recording.name).stem}_")
+        written += plot_all(recording.time - recording.time[0], estimates, recording.true_euler,
+                            args.out, prefix=f"replay_{Path(recording.name).stem}_",
+                            reference="true" if recording.reference == TRUTH
+                            else recording.reference)
     print("wrote " + ", ".join(str(p) for p in written))
+
+
+def _replay_line(name: str, estimate, recording, warmup: float) -> str:
+    """One filter's line of the replay: speed, errors or differences, status flags."""
+    import numpy as np
+
+    from estimator import Status
+
+    from .px4 import autopilot_differences
+    from .recorded import TRUTH, broad_errors
+
+    line = f"{name:>5}: {estimate.step_time * 1e6:.0f} us/step"
+    if recording.quaternion is not None:
+        euler = estimate.x[:, :3]
+        if recording.reference == TRUTH:
+            errors = broad_errors(euler, recording.quaternion, recording.scored)
+            text = ("  RMSE total {total:.2f} deg, heading {heading:.2f} deg, "
+                    "inclination {inclination:.2f} deg")
+        else:
+            scored = recording.scored & (recording.time - recording.time[0] >= warmup)
+            errors = autopilot_differences(euler, recording.quaternion, scored)
+            text = ("  inclination {inclination:.2f} deg, heading {heading:.2f} deg RMS, "
+                    "heading offset {offset:+.2f} deg")
+        line += ("  nothing scored (no scored sample with a finite reference)" if errors is None
+                 else text.format(**errors))
+    flags = {flag.name: int(np.count_nonzero(estimate.status & flag)) for flag in Status}
+    flagged = ", ".join(f"{k} {v}" for k, v in flags.items() if v)
+    return line + (f"  (flags: {flagged})" if flagged else "")
 
 
 def _montecarlo(args: argparse.Namespace) -> None:
     from .master import CosimConfig
     from .montecarlo import campaign, format_campaign, save_campaign, summarize_campaign
 
-    try:
-        from tqdm import tqdm
-    except ImportError:  # the progress bar is a nicety
-        tqdm = None
     if args.runs < 1:
         raise ValueError(f"--runs must be >= 1, got {args.runs}")
     config = CosimConfig(scenario=args.scenario, filters=_filters(args.filter),
                          duration=args.duration, seed=args.seed,
                          estimator_parameters=dict(args.estimator_set))
     estimator_fmu, plant_fmu = _fmus(args.fmu_dir)
-    progress = (lambda it: tqdm(it, total=args.runs, desc="runs", file=sys.stderr)) if tqdm \
-        else (lambda it: it)
     results = campaign(config, args.runs, estimator_fmu, plant_fmu, workers=args.workers,
-                       scheduler=args.scheduler, progress=progress)
+                       scheduler=args.scheduler, progress=_progress("runs", args.runs))
     summaries = summarize_campaign(results)
     print(f"Scenario {args.scenario}, {args.runs} runs of {args.duration:g} s "
           f"(seeds {args.seed}..{args.seed + args.runs - 1})")

@@ -16,7 +16,7 @@ about 120 MB).
 from __future__ import annotations
 
 import time as clock
-from collections.abc import Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -132,8 +132,12 @@ def ensure_fmus(dist: Path = DIST) -> tuple[Path, Path]:
 
 
 def cosimulate(config: CosimConfig, estimator_fmu: Path | None = None,
-               plant_fmu: Path | None = None) -> Run:
-    """Run the coupled system; returns everything recorded at every communication point."""
+               plant_fmu: Path | None = None,
+               progress: Callable[[Iterable[int]], Iterable[int]] = iter) -> Run:
+    """Run the coupled system; returns everything recorded at every communication point.
+
+    ``progress`` wraps the loop over the communication points (a progress bar, say).
+    """
     if estimator_fmu is None or plant_fmu is None:
         estimator_fmu, plant_fmu = ensure_fmus()
     plant = Slave(plant_fmu, "plant")
@@ -146,13 +150,14 @@ def cosimulate(config: CosimConfig, estimator_fmu: Path | None = None,
                           **config.estimator_parameters}, stop_time=config.duration)
         estimators[name] = slave
     try:
-        return _loop(config, plant, estimators)
+        return _loop(config, plant, estimators, progress)
     finally:
         for slave in (plant, *estimators.values()):
             slave.close()
 
 
-def _loop(config: CosimConfig, plant: Slave, estimators: dict[str, Slave]) -> Run:
+def _loop(config: CosimConfig, plant: Slave, estimators: dict[str, Slave],
+          progress: Callable[[Iterable[int]], Iterable[int]]) -> Run:
     n, h = config.steps, config.step
     time = np.arange(n + 1) * h
     plant_out = plant.block(PLANT_OUTPUTS)
@@ -172,7 +177,7 @@ def _loop(config: CosimConfig, plant: Slave, estimators: dict[str, Slave]) -> Ru
         slave.exit_initialization()
 
     start = clock.perf_counter()
-    for k in range(n + 1):
+    for k in progress(range(n + 1)):
         if k > 0:
             outputs[k] = plant_out.get()
         for name in estimators:
