@@ -3,9 +3,15 @@
 from __future__ import annotations
 
 import csv
+import fcntl
 import json
+import os
+import pty
+import struct
 import subprocess
 import sys
+import termios
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -61,6 +67,53 @@ def test_replay_of_a_csv_recording_with_truth(fmu_dir, tmp_path):
     total = float(result.stdout.split("RMSE total ")[1].split()[0])
     assert total < 0.5, result.stdout
     assert (tmp_path / "replay_flight.csv").exists()
+
+
+def on_a_terminal(*args: str) -> tuple[int, str]:
+    """Run the CLI with stderr on a pseudo-terminal: (exit status, what it wrote there)."""
+    master, slave = pty.openpty()
+    # 24 x 100 characters: tqdm draws nothing on a terminal of width 0, a new pty's size.
+    fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 100, 0, 0))
+    chunks = []
+
+    def drain():  # read as it comes, so that a full terminal buffer never blocks the child
+        while True:
+            try:
+                data = os.read(master, 4096)
+            except OSError:  # the child's end closed
+                return
+            if not data:
+                return
+            chunks.append(data)
+
+    reader = threading.Thread(target=drain)
+    reader.start()
+    try:
+        result = subprocess.run([sys.executable, "-m", "cosim.cli", *map(str, args)],
+                                stdout=subprocess.DEVNULL, stderr=slave, timeout=600)
+    finally:
+        os.close(slave)
+        reader.join(timeout=30)
+        os.close(master)
+    return result.returncode, b"".join(chunks).decode(errors="replace")
+
+
+def test_progress_bars_show_on_a_terminal_only(fmu_dir, tmp_path):
+    truth = generate(seed=8, duration=10.0, dt=0.01)
+    path = tmp_path / "flight.csv"
+    header = ["time", *(f"{s}_{a}" for s in ("gyro", "acc", "mag") for a in "xyz")]
+    np.savetxt(path, np.column_stack([truth.time, truth.gyro, truth.acc, truth.mag]),
+               delimiter=",", header=",".join(header), comments="")
+    commands = {"replay": ("replay", path, "--mag-ref", 0, 20, -45),
+                "co-simulation": ("run", "--duration", 5)}
+    for bar, command in commands.items():
+        options = (*command, "--no-plots", "--out", tmp_path, "--fmu-dir", fmu_dir)
+        status, terminal = on_a_terminal(*options)
+        assert status == 0, terminal
+        label = "ekf" if bar == "replay" else bar
+        assert f"{label}:" in terminal and "it/s" in terminal, terminal
+        piped = cli(*options)
+        assert piped.returncode == 0 and piped.stderr == "", piped.stderr
 
 
 @pytest.mark.skipif(not TRIALS, reason=f"BROAD recordings not found in {BROAD}")
