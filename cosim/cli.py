@@ -11,13 +11,16 @@ import argparse
 import sys
 from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from estimator import FILTERS
 from plant import SCENARIOS
 
 from .fmu import FmuError, exit_process
-from .recorded import RecordingError
+from .recorded import Recording, RecordingError
+
+if TYPE_CHECKING:
+    from .master import Estimate
 
 DEFAULT_OUT = Path("results")
 
@@ -257,7 +260,7 @@ def _replay(args: argparse.Namespace) -> None:
     print("wrote " + ", ".join(str(p) for p in written))
 
 
-def _replay_line(name: str, estimate, recording, warmup: float) -> str:
+def _replay_line(name: str, estimate: Estimate, recording: Recording, warmup: float) -> str:
     """One filter's line of the replay: speed, errors or differences, status flags."""
     import numpy as np
 
