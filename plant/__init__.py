@@ -8,8 +8,13 @@ Public API::
     plant.outputs()          # DronePlant FMU output names -> values
     record = simulate(PlantConfig(), duration=60.0)
 
-The package imports nothing from ``estimator``: it is bundled alone into the
-DronePlant FMU.
+The per-sample path runs in C (``plant/csrc/``, bound in ``plant.compiled``)
+when its library is built (``pip install -e .`` with a C compiler), else on the
+numpy reference (``plant.simulator.ReferenceCore``) after one warning; both give
+the same samples. ``Plant(config, reference=True)`` picks the reference.
+
+The package imports nothing from ``estimator``: it is bundled into the
+DronePlant FMU with ``ccore`` (the library loader) only.
 """
 
 from plant.config import ConfigError, PlantConfig, VehicleParams

@@ -55,6 +55,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 from plant.config import VehicleParams
 from plant.dynamics import POS, QUAT, RATE, VEL
@@ -159,6 +160,13 @@ class Controller:
         self._k_att, self._k_rate = gains.attitude
         self._integral_max = gains.integral_limit / self._ki
         self.integral = [0.0, 0.0, 0.0]
+
+    def coefficients(self) -> dict[str, Any]:
+        """The derived coefficients, named as the fields of the C core's ``PlantController``."""
+        return {"mass": self._mass, "inertia": self._inertia, "g": self._g,
+                "tan_tilt": self._tan_tilt, "thrust_range": self._thrust_range,
+                "kp": self._kp, "kv": self._kv, "ki": self._ki, "k_att": self._k_att,
+                "k_rate": self._k_rate, "integral_max": self._integral_max}
 
     def _thrust_vector(self, x: Sequence[float], ref: Reference, h: float) -> list[float]:
         """Position PID: desired thrust vector ``F_d``, ground frame, N (tilt-limited)."""

@@ -19,6 +19,9 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+#: Standard normal draws per step, one per component.
+GUST_DRAWS = 6
+
 
 @dataclass(frozen=True)
 class DisturbanceParams:
@@ -63,7 +66,7 @@ class GaussMarkov:
         ----------
         values : sequence of 6 floats
             Force (N, ground) and torque (N m, body) at the start of the step.
-        normals : sequence of 6 floats
+        normals : sequence of ``GUST_DRAWS`` floats
             Independent standard normal draws.
         h : float
             Step, s.

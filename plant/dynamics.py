@@ -63,6 +63,11 @@ class RigidBody:
         self._g = g
         self._jx, self._jy, self._jz = vehicle.inertia
 
+    def coefficients(self) -> dict[str, float]:
+        """The derived coefficients, named as the fields of the C core's ``PlantBody``."""
+        return {"inv_mass": self._inv_mass, "g": self._g,
+                "jx": self._jx, "jy": self._jy, "jz": self._jz}
+
     def _velocity_rate(
         self, thrust: float, q: Sequence[float], force: Sequence[float]
     ) -> tuple[float, float, float]:

@@ -29,6 +29,7 @@ reference stays on it (the vehicle hovers there).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -180,6 +181,12 @@ class Guidance:
         """True once the last waypoint has been reached."""
         return self.reached == len(self._waypoints)
 
+    def coefficients(self) -> dict[str, Any]:
+        """The mission and its limits, named as the fields of the C core's ``PlantGuidance``."""
+        return {"waypoints": [dataclasses.asdict(w) for w in self._waypoints],
+                "count": len(self._waypoints), "limits": dataclasses.asdict(self._limits),
+                "tolerance": dataclasses.asdict(self._tol)}
+
     def _check_arrival(
         self, pos: Sequence[float], vel: Sequence[float], heading: float, h: float
     ) -> None:
@@ -257,13 +264,8 @@ class Guidance:
         }
 
     def set_state(self, state: dict[str, Any]) -> None:
-        """Restore a state returned by ``get_state``."""
-        index = int(state["index"])
-        if not 0 <= index < len(self._waypoints):
-            raise ValueError(
-                f"guidance index: expected 0..{len(self._waypoints) - 1} but found {index}"
-            )
-        self.index = index
+        """Restore a state returned by ``get_state`` (its index checked by ``Plant.set_state``)."""
+        self.index = int(state["index"])
         self.arrived = bool(state["arrived"])
         self.hold_elapsed = float(state["hold_elapsed"])
         self.ref_pos = [float(c) for c in state["ref_pos"]]

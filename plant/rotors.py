@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -73,6 +74,12 @@ class RotorSet:
         # Columns of M^-1 for tau_x, tau_y and tau_z; the thrust column is 1/4 each.
         self._roll_pitch = tuple(tuple(row[1:3]) for row in unmix.tolist())
         self._yaw = tuple(row[3] for row in unmix.tolist())
+
+    def coefficients(self) -> dict[str, Any]:
+        """The derived coefficients, named as the fields of the C core's ``PlantRotors``."""
+        return {"kf": self._kf, "inv_tau": self._inv_tau, "max_speed": self._max_speed,
+                "max_force": self._max_force, "mix": self._mix, "roll_pitch": self._roll_pitch,
+                "yaw": self._yaw}
 
     def wrench(self, speeds: Sequence[float]) -> tuple[float, float, float, float]:
         """Collective thrust and body torques of the rotors at ``speeds``.

@@ -38,6 +38,9 @@ from plant.guidance import ArrivalTolerance, GuidanceLimits, Waypoint
 
 _DEG = math.pi / 180.0
 
+#: Most waypoints a scenario may have: the size of the compiled core's waypoint table.
+MAX_WAYPOINTS = 64
+
 
 @dataclass(frozen=True)
 class Scenario:
@@ -50,7 +53,7 @@ class Scenario:
     duration : float
         Nominal length, s: all waypoints are reached within it.
     waypoints : tuple of Waypoint
-        The mission, in order.
+        The mission, in order; 1 to ``MAX_WAYPOINTS`` of them.
     limits : GuidanceLimits
         Limits of the reference motion.
     tolerance : ArrivalTolerance
@@ -74,6 +77,11 @@ class Scenario:
     disturbance: DisturbanceParams = field(default_factory=DisturbanceParams)
     start_position: tuple[float, float, float] = (0.0, 0.0, 0.0)
     start_heading: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not 1 <= len(self.waypoints) <= MAX_WAYPOINTS:
+            raise ValueError(f"Scenario.waypoints: expected 1 to {MAX_WAYPOINTS} waypoints "
+                             f"but found {len(self.waypoints)}")
 
 
 def _square() -> Scenario:

@@ -19,8 +19,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-
-import numpy as np
+from typing import Any
 
 from plant.config import PlantConfig
 from plant.rotations import dcm_apply
@@ -51,6 +50,12 @@ class SensorModel:
         self._acc_std = config.acc_noise_std
         self._mag_std = config.mag_noise_std
 
+    def coefficients(self) -> dict[str, Any]:
+        """The noise switch and levels, named as the fields of the C core's ``PlantSensors``."""
+        return {"noise": self._noise, "g": self._g, "mag_ref": self._mag_ref,
+                "density": self._density, "drift": self._drift, "acc_std": self._acc_std,
+                "mag_std": self._mag_std}
+
     def measure(
         self,
         d: Sequence[float],
@@ -58,7 +63,7 @@ class SensorModel:
         accel: Sequence[float],
         bias: Sequence[float],
         dt: float,
-        rng: np.random.Generator,
+        normals: Sequence[float],
         *,
         walk: bool = True,
     ) -> tuple[Vector, Vector, Vector, Vector]:
@@ -76,8 +81,9 @@ class SensorModel:
             Gyro bias at the previous sample, rad/s.
         dt : float
             Sample period ending at this sample, s.
-        rng : numpy.random.Generator
-            Source of the noise (not used without noise).
+        normals : sequence of floats
+            ``DRAWS_PER_SAMPLE`` standard normal draws: bias walk, gyro,
+            accelerometer, magnetometer, 3 each (not used without noise).
         walk : bool
             False keeps the bias as it is (the sample at the start time).
 
@@ -91,7 +97,7 @@ class SensorModel:
         if not self._noise:
             b = (bias[0], bias[1], bias[2])
             return (rate[0] + b[0], rate[1] + b[1], rate[2] + b[2]), acc, mag, b
-        n = rng.standard_normal(DRAWS_PER_SAMPLE).tolist()
+        n = normals
         s_walk = self._drift * math.sqrt(dt) if walk else 0.0
         s_gyro = self._density / math.sqrt(dt)
         s_acc, s_mag = self._acc_std, self._mag_std

@@ -6,26 +6,35 @@ holds the rotor commands and the disturbances over it, integrates the
 vehicle with one RK4 step, renormalises the quaternion, then advances the
 disturbances. At the end of the call a sensor sample is drawn at the new
 time; ``outputs()`` returns it together with the true state at that time.
+
+``Plant`` draws the standard normals of a step (or of a block of steps) from
+its seeded numpy generator, in the order the step uses them, and hands them
+to its core: ``ReferenceCore`` below, the readable specification, or the
+compiled ``plant.compiled.CompiledCore`` (``plant/csrc/plant_core.c``), which
+mirrors it function by function. Both give the same samples for a seed; the
+compiled one is used whenever its library loads.
 """
 
 from __future__ import annotations
 
+import ctypes
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
 
+from plant import compiled
 from plant.config import PlantConfig
 from plant.control import Controller
-from plant.disturbances import GaussMarkov
+from plant.disturbances import GUST_DRAWS, GaussMarkov
 from plant.dynamics import POS, QUAT, RATE, STATE_SIZE, VEL, RigidBody, rk4_step
 from plant.guidance import Guidance
 from plant.rotations import euler_from_dcm, heading, quat_from_euler, quat_to_dcm
 from plant.rotors import RotorSet
 from plant.scenarios import SCENARIOS
-from plant.sensors import SensorModel
+from plant.sensors import DRAWS_PER_SAMPLE, SensorModel
 
 #: Names of ``Plant.outputs()``, as in the DronePlant FMU (``INTERFACE.md``).
 OUTPUT_NAMES: tuple[str, ...] = tuple(
@@ -41,6 +50,133 @@ OUTPUT_NAMES: tuple[str, ...] = tuple(
 #: Version of the ``Plant.get_state`` layout.
 STATE_VERSION = 1
 
+#: Steps whose noise ``Plant.run`` draws at once (bounds the memory of long runs).
+BLOCK_STEPS = 1000
+
+
+class ReferenceCore:
+    """The per-sample path in Python: the specification of ``plant/csrc/plant_core.c``.
+
+    Parameters
+    ----------
+    config : PlantConfig
+        Run parameters.
+    start_time : float
+        Time of the initial state and of the first sample, s.
+    normals : sequence of float
+        The draws of the first sample (``DRAWS_PER_SAMPLE`` with noise, else none).
+    """
+
+    def __init__(self, config: PlantConfig, start_time: float, normals: Sequence[float]) -> None:
+        scenario = SCENARIOS[config.scenario]
+        vehicle = config.vehicle
+        self._rotors = RotorSet(vehicle)
+        self._body = RigidBody(vehicle, self._rotors, config.g)
+        self._controller = Controller(vehicle, self._rotors, config.g, scenario.tilt_max)
+        self._guidance = Guidance(
+            scenario.waypoints, scenario.limits, scenario.tolerance,
+            scenario.start_position, scenario.start_heading,
+        )
+        self._gust_params = scenario.disturbance
+        self._gusts = GaussMarkov(scenario.disturbance) if config.disturbances else None
+        self._sensors = SensorModel(config)
+        hover_speed = math.sqrt(vehicle.mass * config.g / (4.0 * vehicle.thrust_coeff))
+        self.time = start_time
+        self._x = [
+            *scenario.start_position, 0.0, 0.0, 0.0,
+            *quat_from_euler(0.0, 0.0, scenario.start_heading), 0.0, 0.0, 0.0,
+            *([hover_speed] * 4),
+        ]
+        self._disturbance = [0.0] * 6
+        self._bias = config.bias0
+        self.row: list[float] = []
+        self._sample(config.sample_period, normals, walk=False)
+
+    def coefficients(self) -> dict[str, Any]:
+        """Everything constant over the run, as the C core's ``PlantParams`` takes it."""
+        return {
+            "rotors": self._rotors.coefficients(),
+            "body": self._body.coefficients(),
+            "controller": self._controller.coefficients(),
+            "guidance": self._guidance.coefficients(),
+            "disturbances": self._gusts is not None,
+            "gusts": asdict(self._gust_params),
+            "sensors": self._sensors.coefficients(),
+        }
+
+    @property
+    def reached(self) -> int:
+        """Number of waypoints reached so far."""
+        return self._guidance.reached
+
+    def advance(self, h: float, substeps: int, normals: Sequence[float]) -> None:
+        """Advance by ``h`` seconds in ``substeps`` equal substeps, then sample at the new time.
+
+        ``normals`` holds ``GUST_DRAWS`` draws per substep with disturbances,
+        then ``DRAWS_PER_SAMPLE`` with noise, in that order.
+        """
+        gusts = GUST_DRAWS * substeps if self._gusts is not None else 0
+        substep = h / substeps
+        for k in range(substeps):
+            self._substep(substep, normals[GUST_DRAWS * k : GUST_DRAWS * (k + 1)])
+        self.time += h
+        self._sample(h, normals[gusts:])
+
+    def run(self, h: float, substeps: int, normals: Sequence[float], rows: np.ndarray) -> None:
+        """``len(rows)`` calls of ``advance``, each with its share of ``normals`` in turn.
+
+        ``rows[k]`` receives ``row`` after step ``k``.
+        """
+        per_step = len(normals) // len(rows)
+        for k in range(len(rows)):
+            self.advance(h, substeps, normals[per_step * k : per_step * (k + 1)])
+            rows[k] = self.row
+
+    def _substep(self, h: float, normals: Sequence[float]) -> None:
+        x = self._x
+        ref = self._guidance.update(x[POS], x[VEL], heading(x[QUAT]), h)
+        commands = self._controller.command(x, ref, h)
+        force, torque = self._disturbance[:3], self._disturbance[3:]
+        x = rk4_step(self._body.derivative, x, (commands, force, torque), h)
+        norm = math.sqrt(x[6] * x[6] + x[7] * x[7] + x[8] * x[8] + x[9] * x[9])
+        x[6:10] = [c / norm for c in x[6:10]]
+        self._x = x
+        if self._gusts is not None:
+            self._disturbance = self._gusts.step(self._disturbance, normals, h)
+
+    def _sample(self, dt: float, normals: Sequence[float], *, walk: bool = True) -> None:
+        x = self._x
+        d = quat_to_dcm(x[QUAT])
+        rate = x[RATE]
+        accel = self._body.acceleration(x, self._disturbance[:3])
+        gyro, acc, mag, self._bias = self._sensors.measure(
+            d, rate, accel, self._bias, dt, normals, walk=walk
+        )
+        self.row = [*gyro, *acc, *mag, *euler_from_dcm(d), *self._bias, *rate, *x[POS], *x[VEL]]
+
+    def get_state(self) -> dict[str, Any]:
+        """Time, vehicle and rotor state, guidance, controller integrator, disturbances,
+        gyro bias and the current sample, as plain JSON-serialisable types."""
+        return {
+            "time": self.time,
+            "x": list(self._x),
+            "guidance": self._guidance.get_state(),
+            "integral": list(self._controller.integral),
+            "disturbance": list(self._disturbance),
+            "bias": list(self._bias),
+            "sample": list(self.row),
+        }
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        """Restore what ``get_state`` returned (checked by ``Plant.set_state``)."""
+        self.time = float(state["time"])
+        self._x = _floats(state["x"])
+        self._guidance.set_state(state["guidance"])
+        self._controller.integral = _floats(state["integral"])
+        self._disturbance = _floats(state["disturbance"])
+        self._bias = tuple(_floats(state["bias"]))
+        self.row = _floats(state["sample"])
+
 
 class Plant:
     """A quadcopter flying a scenario, with noisy sensors.
@@ -51,46 +187,37 @@ class Plant:
         Run parameters (scenario, seed, noise levels, vehicle).
     start_time : float
         Time of the initial state and of the first sample, s.
+    reference : bool
+        True runs the numpy reference even when the compiled core is
+        available (the two give the same samples; the reference is slower).
 
     Notes
     -----
     All randomness comes from one ``numpy.random.Generator`` seeded with
     ``config.seed``: the same configuration gives the same samples, bit for
-    bit, for the same sequence of ``advance`` steps.
+    bit, for the same sequence of ``advance`` steps, on either core.
     """
 
-    def __init__(self, config: PlantConfig, *, start_time: float = 0.0) -> None:
+    def __init__(
+        self, config: PlantConfig, *, start_time: float = 0.0, reference: bool = False
+    ) -> None:
         if not math.isfinite(start_time):
             raise ValueError(f"start_time: expected a finite value but found {start_time!r}")
-        scenario = SCENARIOS[config.scenario]
-        vehicle = config.vehicle
-        rotors = RotorSet(vehicle)
         self._config = config
-        self._body = RigidBody(vehicle, rotors, config.g)
-        self._controller = Controller(vehicle, rotors, config.g, scenario.tilt_max)
-        self._guidance = Guidance(
-            scenario.waypoints, scenario.limits, scenario.tolerance,
-            scenario.start_position, scenario.start_heading,
-        )
-        self._gusts = GaussMarkov(scenario.disturbance) if config.disturbances else None
-        self._sensors = SensorModel(config)
+        self._waypoints = len(SCENARIOS[config.scenario].waypoints)
         self._rng = np.random.default_rng(config.seed)
-        hover_speed = math.sqrt(vehicle.mass * config.g / (4.0 * vehicle.thrust_coeff))
-        self._time = float(start_time)
-        self._x = [
-            *scenario.start_position, 0.0, 0.0, 0.0,
-            *quat_from_euler(0.0, 0.0, scenario.start_heading), 0.0, 0.0, 0.0,
-            *([hover_speed] * 4),
-        ]
-        self._disturbance = [0.0] * 6
-        self._bias = config.bias0
-        self._row: list[float] = []
-        self._sample(config.sample_period, walk=False)
+        self._normals = (ctypes.c_double * 0)()
+        self._normals_view = np.frombuffer(self._normals)
+        core = ReferenceCore(
+            config, float(start_time), self._draw(DRAWS_PER_SAMPLE if config.noise else 0)
+        )
+        library = None if reference else compiled.load().library
+        self._core = core if library is None else compiled.CompiledCore(library, core)
 
     @property
     def time(self) -> float:
         """Current time, s."""
-        return self._time
+        return self._core.time
 
     @property
     def config(self) -> PlantConfig:
@@ -98,14 +225,19 @@ class Plant:
         return self._config
 
     @property
+    def compiled(self) -> bool:
+        """True when the compiled core steps this plant, False on the numpy reference."""
+        return isinstance(self._core, compiled.CompiledCore)
+
+    @property
     def waypoints_reached(self) -> int:
         """Number of the scenario's waypoints reached so far."""
-        return self._guidance.reached
+        return self._core.reached
 
     @property
     def mission_complete(self) -> bool:
         """True once the last waypoint has been reached (the vehicle then hovers there)."""
-        return self._guidance.complete
+        return self._core.reached == self._waypoints
 
     def outputs(self) -> dict[str, float]:
         """Sensor sample and true state at the current time.
@@ -117,7 +249,7 @@ class Plant:
             body axes; true Euler angles 1-2-3 (rad); true gyro bias and body
             rates (rad/s); position (m) and velocity (m/s), ground ENU.
         """
-        return dict(zip(OUTPUT_NAMES, self._row, strict=True))
+        return dict(zip(OUTPUT_NAMES, self._core.row, strict=True))
 
     def advance(self, h: float) -> None:
         """Advance by ``h`` seconds, then draw the sensor sample at the new time.
@@ -127,37 +259,48 @@ class Plant:
         h : float
             Step, s, finite and > 0; any value, variable between calls.
         """
+        substeps = self._substeps(h)
+        self._core.advance(h, substeps, self._draw(self._draws(substeps)))
+
+    def run(self, h: float, steps: int) -> np.ndarray:
+        """``steps`` calls of ``advance(h)``, returning the ``outputs()`` after each.
+
+        Same samples as the calls one by one; the noise is drawn for up to
+        ``BLOCK_STEPS`` steps at a time and the core runs the block in one call.
+
+        Returns
+        -------
+        ndarray, shape (steps, 24)
+            One row per step, columns ``OUTPUT_NAMES``.
+        """
+        if steps < 0:
+            raise ValueError(f"steps: expected an integer >= 0 but found {steps!r}")
+        substeps = self._substeps(h)
+        rows = np.empty((steps, len(OUTPUT_NAMES)))
+        for start in range(0, steps, BLOCK_STEPS):
+            block = rows[start : start + BLOCK_STEPS]
+            self._core.run(h, substeps, self._draw(len(block) * self._draws(substeps)), block)
+        return rows
+
+    def _substeps(self, h: float) -> int:
         if not (math.isfinite(h) and h > 0.0):
             raise ValueError(f"h: expected a finite step > 0 but found {h!r}")
-        n = max(1, math.ceil(h / self._config.max_step - 1e-9))
-        substep = h / n
-        for _ in range(n):
-            self._substep(substep)
-        self._time += h
-        self._sample(h)
+        return max(1, math.ceil(h / self._config.max_step - 1e-9))
 
-    def _substep(self, h: float) -> None:
-        x = self._x
-        ref = self._guidance.update(x[POS], x[VEL], heading(x[QUAT]), h)
-        commands = self._controller.command(x, ref, h)
-        force, torque = self._disturbance[:3], self._disturbance[3:]
-        x = rk4_step(self._body.derivative, x, (commands, force, torque), h)
-        norm = math.sqrt(x[6] * x[6] + x[7] * x[7] + x[8] * x[8] + x[9] * x[9])
-        x[6:10] = [c / norm for c in x[6:10]]
-        self._x = x
-        if self._gusts is not None:
-            normals = self._rng.standard_normal(6).tolist()
-            self._disturbance = self._gusts.step(self._disturbance, normals, h)
-
-    def _sample(self, dt: float, *, walk: bool = True) -> None:
-        x = self._x
-        d = quat_to_dcm(x[QUAT])
-        rate = x[RATE]
-        accel = self._body.acceleration(x, self._disturbance[:3])
-        gyro, acc, mag, self._bias = self._sensors.measure(
-            d, rate, accel, self._bias, dt, self._rng, walk=walk
+    def _draws(self, substeps: int) -> int:
+        """Standard normals one ``advance`` with ``substeps`` substeps takes."""
+        config = self._config
+        return (GUST_DRAWS * substeps if config.disturbances else 0) + (
+            DRAWS_PER_SAMPLE if config.noise else 0
         )
-        self._row = [*gyro, *acc, *mag, *euler_from_dcm(d), *self._bias, *rate, *x[POS], *x[VEL]]
+
+    def _draw(self, count: int) -> ctypes.Array:
+        """The next ``count`` standard normals of the generator, in a buffer C reads as is."""
+        if len(self._normals) != count:
+            self._normals = (ctypes.c_double * count)()
+            self._normals_view = np.frombuffer(self._normals)
+        self._rng.standard_normal(out=self._normals_view)
+        return self._normals
 
     def get_state(self) -> dict[str, Any]:
         """The complete state as plain JSON-serialisable types.
@@ -165,18 +308,12 @@ class Plant:
         Includes time, vehicle and rotor state, guidance progress and
         reference, controller integrator, disturbances, gyro bias, the current
         sample and the random generator. ``set_state`` on a plant with the
-        same configuration restores it exactly.
+        same configuration restores it exactly, on either core.
         """
         return {
             "version": STATE_VERSION,
             "scenario": self._config.scenario,
-            "time": self._time,
-            "x": list(self._x),
-            "guidance": self._guidance.get_state(),
-            "integral": list(self._controller.integral),
-            "disturbance": list(self._disturbance),
-            "bias": list(self._bias),
-            "sample": list(self._row),
+            **self._core.get_state(),
             "rng": self._rng.bit_generator.state,
         }
 
@@ -186,7 +323,8 @@ class Plant:
         Raises
         ------
         ValueError
-            If the state has another layout version or scenario, or wrong lengths.
+            If the state has another layout version or scenario, wrong
+            lengths or a waypoint index out of range.
         """
         for key, expected in (("version", STATE_VERSION), ("scenario", self._config.scenario)):
             if state.get(key) != expected:
@@ -198,13 +336,12 @@ class Plant:
                 raise ValueError(
                     f"state {key}: expected {size} values but found {len(state[key])}"
                 )
-        self._time = float(state["time"])
-        self._x = _floats(state["x"])
-        self._guidance.set_state(state["guidance"])
-        self._controller.integral = _floats(state["integral"])
-        self._disturbance = _floats(state["disturbance"])
-        self._bias = tuple(_floats(state["bias"]))
-        self._row = _floats(state["sample"])
+        index = int(state["guidance"]["index"])
+        if not 0 <= index < self._waypoints:
+            raise ValueError(
+                f"guidance index: expected 0..{self._waypoints - 1} but found {index}"
+            )
+        self._core.set_state(state)
         self._rng.bit_generator.state = state["rng"]
 
 
@@ -243,7 +380,7 @@ class SimulationRecord:
     vel: np.ndarray
 
 
-def simulate(config: PlantConfig, duration: float) -> SimulationRecord:
+def simulate(config: PlantConfig, duration: float, *, reference: bool = False) -> SimulationRecord:
     """Run a plant for ``duration`` seconds and record every sample.
 
     Parameters
@@ -253,6 +390,8 @@ def simulate(config: PlantConfig, duration: float) -> SimulationRecord:
     duration : float
         Length of the run, s (>= 0); the last sample is at the last whole
         sample period not after it.
+    reference : bool
+        True runs the numpy reference core (``Plant``).
 
     Returns
     -------
@@ -263,13 +402,9 @@ def simulate(config: PlantConfig, duration: float) -> SimulationRecord:
         raise ValueError(f"duration: expected a finite value >= 0 but found {duration!r}")
     dt = config.sample_period
     steps = math.floor(duration / dt + 1e-9)
-    plant = Plant(config)
-    rows = [plant._row]
-    for _ in range(steps):
-        plant.advance(dt)
-        rows.append(plant._row)
-    table = np.array(rows)
-    groups = table.reshape(len(rows), -1, 3).transpose(1, 0, 2)
+    plant = Plant(config, reference=reference)
+    table = np.vstack([list(plant.outputs().values()), plant.run(dt, steps)])
+    groups = table.reshape(steps + 1, -1, 3).transpose(1, 0, 2)
     gyro, acc, mag, euler, bias, rates, pos, vel = groups
     return SimulationRecord(
         np.arange(steps + 1) * dt, gyro, acc, mag, euler, bias, rates, pos, vel
