@@ -28,10 +28,11 @@ from ccore import library_name, library_suffix, platform_tag
 CFLAGS = ("-std=c99", "-pedantic", "-O2", "-ffp-contract=off", "-Wall", "-Wextra", "-Werror")
 
 #: Extra flags for a shared library per FMI platform: position-independent code on
-#: Linux; on Windows no libgcc DLL to ship and no link timestamp in the PE header.
+#: Linux; on Windows no libgcc DLL to ship, and neither a link timestamp nor an
+#: image base hashed from the output path in the PE header.
 _LINK = {
     "linux64": ("-fPIC",),
-    "win64": ("-static-libgcc", "-Wl,--no-insert-timestamp"),
+    "win64": ("-static-libgcc", "-Wl,--no-insert-timestamp", "-Wl,--disable-auto-image-base"),
 }
 
 #: Cross compilers by FMI platform (the native ``gcc`` serves its own platform too).

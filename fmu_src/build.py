@@ -1,27 +1,39 @@
 """Build ``AttitudeEstimator.fmu``, ``DronePlant.fmu`` and ``DroneAttitude.ssp`` reproducibly.
 
 Each FMU is pythonfmu's build of one slave module, bundled with
-``fmu_support.py`` and the library it wraps (``estimator/`` or ``plant/``),
-then repacked: entries sorted, timestamps fixed, ``__pycache__`` dropped, and
-a ``resources/requirements.txt`` added for ``pythonfmu deploy``. With the GUID
-derived from the sources (``fmu_support``), the same sources give the same
-bytes.
+``fmu_support.py``, ``ccore/`` (the compiled-core loader) and the library it
+wraps (``estimator/`` or ``plant/``), then repacked: entries sorted,
+timestamps fixed, ``__pycache__`` dropped, and a ``resources/requirements.txt``
+added for ``pythonfmu deploy``. A package with a C core (``<package>/csrc/``)
+gets it compiled for each platform of ``ccore.build.FMU_PLATFORMS`` whose gcc
+is installed (``x86_64-w64-mingw32-gcc`` for win64); the C sources themselves
+are not bundled. With the GUID derived from the bundled files
+(``fmu_support``) and a compiler output that depends on the sources only, the
+same sources give the same bytes.
 """
 
 from __future__ import annotations
 
 import shutil
+import subprocess
 import tempfile
+import warnings
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
 from pythonfmu import FmuBuilder
 
+from ccore import build as cbuild
+
 from .ssp import write_ssp
 
 ROOT = Path(__file__).resolve().parent.parent
 SOURCE = Path(__file__).resolve().parent
+CCORE = ROOT / "ccore"
+
+#: Never bundled: caches, C sources (compiled instead), libraries built for this machine.
+_IGNORE = shutil.ignore_patterns("__pycache__", "*.pyc", "csrc", "_*_core_*")
 
 #: FMI capability flags written into ``<CoSimulation>`` (state save/restore works).
 OPTIONS = {"canGetAndSetFMUstate": True, "canSerializeFMUstate": True}
@@ -42,7 +54,8 @@ class FmuSpec:
     def sources(self) -> list[Path]:
         """Every file whose change makes the FMU out of date."""
         return [self.script, SOURCE / "fmu_support.py", SOURCE / "build.py",
-                *sorted(self.package.rglob("*.py"))]
+                *sorted(CCORE.glob("*.py")), *sorted(self.package.rglob("*.py")),
+                *sorted(self.package.glob("csrc/*.[ch]"))]
 
 
 FMUS = (
@@ -65,15 +78,31 @@ def build_one(spec: FmuSpec, dest: Path) -> Path:
     with tempfile.TemporaryDirectory(prefix="fmu_build_") as work:
         work = Path(work)
         package = work / spec.package.name
-        shutil.copytree(spec.package, package,
-                        ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+        shutil.copytree(spec.package, package, ignore=_IGNORE)
+        if cbuild.sources(spec.package):
+            _compile_core(spec, package)
+        ccore = work / CCORE.name
+        shutil.copytree(CCORE, ccore, ignore=shutil.ignore_patterns("__pycache__", "build.py"))
         raw = FmuBuilder.build_FMU(
-            spec.script, dest=work / "raw", project_files=[SOURCE / "fmu_support.py", package],
-            **OPTIONS,
+            spec.script, dest=work / "raw",
+            project_files=[SOURCE / "fmu_support.py", package, ccore], **OPTIONS,
         )
         target = dest / f"{spec.model}.fmu"
         _repack(raw, target, requirements="\n".join(spec.requirements) + "\n")
     return target
+
+
+def _compile_core(spec: FmuSpec, dest: Path) -> None:
+    """The package's C core for every FMU platform with a compiler here, into ``dest``."""
+    for tag in cbuild.FMU_PLATFORMS:
+        try:
+            cbuild.compile_library(spec.package, dest, tag)
+        except FileNotFoundError as missing:
+            warnings.warn(f"{spec.model}.fmu: {missing}; on {tag} it runs the numpy reference",
+                          stacklevel=3)
+        except subprocess.CalledProcessError as error:
+            raise RuntimeError(f"{spec.model}.fmu: compiling the {tag} core failed:\n"
+                               f"{error.stderr}") from None
 
 
 def _repack(raw: Path, target: Path, requirements: str) -> None:

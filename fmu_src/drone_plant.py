@@ -3,6 +3,10 @@
 ``doStep(t, h)`` advances the vehicle to ``t + h`` and draws the sensor
 sample there; the outputs after it (and after ``exitInitializationMode``,
 for the start time) are that sample and the true state at the same instant.
+
+The plant steps in its compiled core (``resources/plant/_plant_core_<platform>``,
+built into the FMU for linux64 and win64); where that library is missing or
+does not load, it runs the numpy reference and the FMU logs a warning saying so.
 """
 
 from __future__ import annotations
@@ -11,8 +15,9 @@ from typing import Any
 
 from fmu_support import DocumentedSlave, logged
 from pythonfmu import DefaultExperiment
+from pythonfmu.enums import Fmi2Status
 
-from plant import OUTPUT_NAMES, SCENARIOS, Plant, PlantConfig
+from plant import OUTPUT_NAMES, SCENARIOS, Plant, PlantConfig, compiled
 
 _DEFAULTS = PlantConfig()
 
@@ -93,8 +98,8 @@ class DronePlant(DocumentedSlave):
         return PlantConfig(**{name: getattr(self, name) for name in names})
 
     def _publish(self) -> None:
-        for name, value in self._plant.outputs().items():
-            setattr(self, name, value)
+        # Plain attributes (no properties): one dict update instead of 24 setattr calls.
+        self.__dict__.update(self._plant.outputs())
 
     def setup_experiment(self, start_time: float, stop_time: float | None = None,
                          tolerance: float | None = None) -> None:
@@ -103,6 +108,9 @@ class DronePlant(DocumentedSlave):
     @logged
     def exit_initialization_mode(self) -> None:
         self._plant = Plant(self.config(), start_time=self._start_time)
+        if not self._plant.compiled:
+            self.log(f"DronePlant runs on the numpy reference (slower, same results): "
+                     f"{compiled.load().reason}", Fmi2Status.warning)
         self._publish()
 
     @logged

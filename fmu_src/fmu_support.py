@@ -167,11 +167,11 @@ class DocumentedSlave(Fmi2Slave):
         return root
 
     def _reproducible_guid(self, root: Element) -> str:
-        """A GUID derived from the bundled sources and the variables, not from the clock."""
+        """A GUID derived from the bundled files and the variables, not from the clock."""
         digest = hashlib.sha256()
         if self.resources is not None:
-            for path in sorted(Path(self.resources).rglob("*.py")):
-                if "__pycache__" not in path.parts:
+            for path in sorted(Path(self.resources).rglob("*")):
+                if path.is_file() and "__pycache__" not in path.parts:
                     digest.update(path.relative_to(self.resources).as_posix().encode())
                     digest.update(path.read_bytes())
         for variable in root.find("ModelVariables"):
