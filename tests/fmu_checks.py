@@ -142,6 +142,35 @@ def plant_run(path: Path, parameters: dict[str, Any], n: int, h: float) -> np.nd
     return np.array(rows)
 
 
+def plant_core_run(path: Path, unzip_dir: str, parameters: dict[str, Any], without_core: bool,
+                   n: int, h: float) -> dict[str, Any]:
+    """The plant FMU run from ``unzip_dir``, optionally with its compiled cores deleted.
+
+    Returns the outputs at 0, h, ..., n h, the log, and the file ``plant`` was
+    imported from (the FMU's own copy: nothing here imports it before the FMU).
+    """
+    import sys
+    import zipfile
+
+    with zipfile.ZipFile(path) as fmu:
+        fmu.extractall(unzip_dir)
+    if without_core:
+        for library in Path(unzip_dir, "resources", "plant").glob("_plant_core_*"):
+            library.unlink()
+    slave = Slave(path, "plant", unzip_dir=unzip_dir)
+    slave.setup(0.0, parameters)
+    slave.exit_initialization()
+    names = [v.name for v in slave.description.modelVariables if v.causality == "output"]
+    block = slave.block(names)
+    rows = [block.get().copy()]
+    for k in range(n):
+        slave.do_step(k * h, h)
+        rows.append(block.get().copy())
+    messages = list(slave.messages)
+    slave.close()
+    return {"rows": np.array(rows), "messages": messages, "plant": sys.modules["plant"].__file__}
+
+
 def ssp_run(path: Path, stop_time: float, names: list[str]) -> dict[str, np.ndarray]:
     """``fmpy.ssp.simulate_ssp`` of the SSP; the recorded columns ``names``."""
     from fmpy.ssp.simulation import simulate_ssp
