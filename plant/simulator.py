@@ -65,6 +65,13 @@ class ReferenceCore:
         Time of the initial state and of the first sample, s.
     normals : sequence of float
         The draws of the first sample (``DRAWS_PER_SAMPLE`` with noise, else none).
+
+    Attributes
+    ----------
+    time : float
+        Current time, s.
+    row : list of float
+        The current sample and true state, ``OUTPUT_NAMES`` order.
     """
 
     def __init__(self, config: PlantConfig, start_time: float, normals: Sequence[float]) -> None:

@@ -32,7 +32,7 @@ import pytest
 import ccore
 from ccore import build as cbuild
 from plant import SCENARIOS, Plant, PlantConfig, compiled
-from plant.simulator import ReferenceCore
+from plant.simulator import BLOCK_STEPS, ReferenceCore
 
 ROOT = Path(__file__).resolve().parents[1]
 PLANT = ROOT / "plant"
@@ -129,6 +129,19 @@ def test_per_step_path_with_varying_steps(core, scenario):
         assert_agree(list(plant.outputs().values()), list(reference.outputs().values()))
     assert plant.time == reference.time
     assert_same_state(plant, reference)
+
+
+@pytest.mark.parametrize("reference", [False, True])
+def test_run_in_blocks_equals_advance_step_by_step(core, reference):
+    """``Plant.run`` across its noise blocks gives the bits of ``advance`` + ``outputs``."""
+    config = PlantConfig(scenario=3, seed=4)
+    steps = 2 * BLOCK_STEPS + 500
+    blocks, single = Plant(config, reference=reference), Plant(config, reference=reference)
+    rows = blocks.run(0.01, steps)
+    for row in rows:
+        single.advance(0.01)
+        np.testing.assert_array_equal(row, list(single.outputs().values()))
+    assert blocks.get_state() == single.get_state()
 
 
 @pytest.mark.parametrize("scenario", sorted(SCENARIOS))
