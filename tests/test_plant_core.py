@@ -3,11 +3,12 @@
 The equality tests run ``Plant(config)`` (compiled) and ``Plant(config,
 reference=True)`` on the same configuration and steps and require every output
 row and the final state to agree within 1e-12, relative where values are large.
-The C is written in the reference's operation order, so the two agree to the
-bit except where libm's ``hypot`` and CPython's correctly rounded
-``math.hypot`` differ in the last bit (scenario 2: 8e-15 at most); a C and a
-Python path that took different decisions (a waypoint switch, a saturation)
-would differ by far more.
+The C is written in the reference's operation order with CPython's libm and a
+correctly rounded hypot like ``math.hypot``, so on CPython 3.11 with glibc
+every run here agrees to the bit; the tolerance leaves room for a libm or a
+CPython (3.12's compensated ``sum``) that rounds a last bit differently. A C
+and a Python path that took different decisions (a waypoint switch, a
+saturation) differ by far more.
 
 Tests that need a C compiler, the sanitizer runtimes, valgrind or the mingw-w64
 cross compiler skip with the reason when it is missing; with gcc installed, a

@@ -3,9 +3,9 @@
  *
  * Sections follow the Python modules (rotations, rotors, dynamics, control,
  * guidance, disturbances, sensors, simulator); each function names its twin.
- * Arithmetic is written in the twin's order, so both give the same bits wherever
- * libm does: CPython's math.hypot and math.dist are its own correctly rounded
- * code, hypot() and norm3() here may differ in the last bit.
+ * Arithmetic is written in the twin's order and libm is the one CPython calls,
+ * so both give the same bits; math.hypot and math.dist, which CPython rounds
+ * correctly where libm's hypot() may be one bit off, are hypot2 and hypot3 here.
  *
  * C99, libm only; no allocation and no globals: everything lives in the caller's
  * PlantParams and PlantState.
@@ -22,8 +22,63 @@
 static double minimum(double a, double b) { return b < a ? b : a; }
 static double maximum(double a, double b) { return b > a ? b : a; }
 
-/* math.hypot(a, b, c) and math.dist for three components. */
-static double norm3(double a, double b, double c) { return sqrt(a * a + b * b + c * c); }
+/*
+ * Correctly rounded Euclidean norms, as math.hypot and math.dist: the sum of
+ * squares is formed exactly as hi + lo (Dekker's product, Knuth's two-sum),
+ * then sqrt(hi) gets one Newton correction from the exact remainder. Valid for
+ * components below 1e150 in magnitude (far beyond any plant quantity).
+ */
+
+/* x * x = *hi + *lo exactly (Dekker, with Veltkamp's split). */
+static void square_exact(double x, double *hi, double *lo)
+{
+    double c = 134217729.0 * x; /* 2^27 + 1 */
+    double xh = c - (c - x), xl = x - xh;
+    *hi = x * x;
+    *lo = ((xh * xh - *hi) + 2.0 * xh * xl) + xl * xl;
+}
+
+/* a + b = *hi + *lo exactly (Knuth's two-sum). */
+static void sum_exact(double a, double b, double *hi, double *lo)
+{
+    double s = a + b, bb = s - a;
+    *hi = s;
+    *lo = (a - (s - bb)) + (b - bb);
+}
+
+/* sqrt(hi + lo) for hi + lo >= 0 with |lo| tiny against hi, correctly rounded. */
+static double sqrt_exact(double hi, double lo)
+{
+    double r, rh, rl;
+    if (hi == 0.0) {
+        return 0.0;
+    }
+    r = sqrt(hi);
+    square_exact(r, &rh, &rl);
+    return r + (((hi - rh) - rl) + lo) / (2.0 * r);
+}
+
+/* math.hypot(x, y) */
+static double hypot2(double x, double y)
+{
+    double xh, xl, yh, yl, s, e;
+    square_exact(x, &xh, &xl);
+    square_exact(y, &yh, &yl);
+    sum_exact(xh, yh, &s, &e);
+    return sqrt_exact(s, e + (xl + yl));
+}
+
+/* math.hypot(x, y, z), and math.dist of two points from their differences. */
+static double hypot3(double x, double y, double z)
+{
+    double xh, xl, yh, yl, zh, zl, s, e1, t, e2;
+    square_exact(x, &xh, &xl);
+    square_exact(y, &yh, &yl);
+    square_exact(z, &zh, &zl);
+    sum_exact(xh, yh, &s, &e1);
+    sum_exact(s, zh, &t, &e2);
+    return sqrt_exact(t, (e1 + e2) + ((xl + yl) + zl));
+}
 
 /* ---- plant/rotations.py -------------------------------------------------------- */
 
@@ -100,7 +155,7 @@ static double half_open(double angle) { return angle <= -PI ? angle + TWO_PI : a
 /* euler_from_dcm: (phi, theta, psi) of D = D3(psi) D2(theta) D1(phi), rad. */
 static void euler_from_dcm(const double d[9], double euler[3])
 {
-    double theta = atan2(d[6], hypot(d[0], d[3]));
+    double theta = atan2(d[6], hypot2(d[0], d[3]));
     euler[0] = half_open(atan2(-d[7], d[8]));
     euler[1] = theta;
     euler[2] = half_open(atan2(-d[3], d[0]));
@@ -338,9 +393,9 @@ static void guidance_check_arrival(const PlantGuidance *g, PlantGuidanceState *g
         gs->hold_elapsed += h;
     } else {
         const PlantArrivalTolerance *tol = &g->tolerance;
-        gs->arrived = norm3(pos[0] - wp->position[0], pos[1] - wp->position[1],
-                            pos[2] - wp->position[2]) < tol->distance
-                      && norm3(vel[0], vel[1], vel[2]) < tol->speed
+        gs->arrived = hypot3(pos[0] - wp->position[0], pos[1] - wp->position[1],
+                             pos[2] - wp->position[2]) < tol->distance
+                      && hypot3(vel[0], vel[1], vel[2]) < tol->speed
                       && fabs(wrap_angle(wp->heading - psi)) < tol->heading;
     }
     if (gs->arrived && gs->hold_elapsed >= wp->hold && gs->index + 1 < g->count) {
@@ -403,7 +458,7 @@ static void controller_thrust_vector(const PlantController *c, const double x[PL
                         + c->ki * integral[i]);
     }
     force[2] = minimum(maximum(force[2] + m * c->g, c->thrust_range[0]), c->thrust_range[1]);
-    horizontal = hypot(force[0], force[1]);
+    horizontal = hypot2(force[0], force[1]);
     horizontal_max = force[2] * c->tan_tilt;
     if (horizontal > horizontal_max) {
         double scale = horizontal_max / horizontal;
