@@ -255,6 +255,20 @@ def test_win64_dll_exports_the_api(tmp_path):
         "KERNEL32.dll", "msvcrt.dll"]  # no libgcc DLL to ship
 
 
+@pytest.mark.parametrize("tag", cbuild.FMU_PLATFORMS)
+def test_library_bytes_depend_on_the_sources_only(tmp_path, tag):
+    """The FMU's libraries are the same wherever the tree and the output sit (reproducible FMU)."""
+    if cbuild.compiler(tag) is None:
+        pytest.skip(f"no compiler for {tag}")
+    built = []
+    for where in ("a", "b/deeper"):
+        package = tmp_path / where / "plant"
+        shutil.copytree(PLANT / "csrc", package / "csrc")
+        (tmp_path / where / "out").mkdir()
+        built.append(cbuild.compile_library(package, tmp_path / where / "out", tag).read_bytes())
+    assert built[0] == built[1]
+
+
 def _build_ext(tmp_path: Path, env: dict[str, str]) -> subprocess.CompletedProcess:
     """``setup.py build_ext`` of this tree into ``tmp_path`` (the step ``pip install`` runs)."""
     return subprocess.run(
