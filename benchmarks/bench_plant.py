@@ -1,15 +1,38 @@
-"""Wall time of the plant: 60 s of scenario 1 sampled at 100 Hz.
+"""Wall time per plant sample (scenario 1, 60 s at 100 Hz): compiled core and numpy reference.
 
 Run from the repository root with ``python -m benchmarks.bench_plant`` (or, with the
-package installed, ``python benchmarks/bench_plant.py``); prints the best of a few runs.
+package installed, ``python benchmarks/bench_plant.py``). Prints the best of a few
+runs of each path in the same process: ``simulate`` on the compiled core (noise
+drawn and steps run in blocks), ``Plant.advance`` + ``outputs`` one step at a time
+on the compiled core (the FMU's path), and ``simulate`` on the numpy reference,
+the baseline.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import time
+from collections.abc import Callable
 
-from plant import PlantConfig, simulate
+from plant import Plant, PlantConfig, compiled, simulate
+
+
+def _best(run: Callable[[], object], repeat: int) -> float:
+    """Shortest wall time of ``repeat`` calls, s."""
+    best = math.inf
+    for _ in range(repeat):
+        start = time.perf_counter()
+        run()
+        best = min(best, time.perf_counter() - start)
+    return best
+
+
+def _step_by_step(config: PlantConfig, steps: int) -> None:
+    plant = Plant(config)
+    for _ in range(steps):
+        plant.advance(config.sample_period)
+        plant.outputs()
 
 
 def main() -> None:
@@ -19,16 +42,24 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=3, help="runs; the best is reported")
     args = parser.parse_args()
     config = PlantConfig(scenario=args.scenario)
-    best = float("inf")
-    for _ in range(args.repeat):
-        start = time.perf_counter()
-        record = simulate(config, args.duration)
-        best = min(best, time.perf_counter() - start)
-    samples = record.time.size
-    print(
-        f"scenario {args.scenario}, {args.duration:g} s at {1.0 / config.sample_period:g} Hz: "
-        f"{best:.3f} s wall, {samples} samples, {1e6 * best / samples:.1f} us/sample"
-    )
+    samples = simulate(config, args.duration).time.size
+    print(f"scenario {args.scenario}, {args.duration:g} s at {1.0 / config.sample_period:g} Hz "
+          f"({samples} samples), best of {args.repeat}:")
+    baseline = _best(lambda: simulate(config, args.duration, reference=True), args.repeat)
+    loaded = compiled.load()
+    if loaded.library is None:
+        print(f"  compiled core not available: {loaded.reason}")
+    else:
+        for name, run in (
+            ("compiled core, simulate", lambda: simulate(config, args.duration)),
+            ("compiled core, advance + outputs per step (the FMU's path)",
+             lambda: _step_by_step(config, samples - 1)),
+        ):
+            wall = _best(run, args.repeat)
+            print(f"  {name}: {wall:.3f} s wall, {1e6 * wall / samples:.2f} us/sample, "
+                  f"{baseline / wall:.0f}x faster than the baseline")
+    print(f"  numpy reference, simulate (baseline): {baseline:.3f} s wall, "
+          f"{1e6 * baseline / samples:.1f} us/sample")
 
 
 if __name__ == "__main__":
