@@ -32,6 +32,7 @@ from truth import generate  # noqa: E402
 from cosim.fmu import Slave, exit_process  # noqa: E402
 from cosim.master import ESTIMATE, SENSORS, ensure_fmus  # noqa: E402
 from estimator import FILTERS, Estimator, EstimatorParams  # noqa: E402
+from estimator.variables import FILTER_CODES  # noqa: E402
 
 
 def library(name: str, u: np.ndarray, dt: float) -> float:
@@ -57,7 +58,7 @@ def _per_step(slave: Slave, inputs, outputs, status, u: np.ndarray, dt: float) -
 def fmu(path: Path, name: str, u: np.ndarray, dt: float) -> tuple[float, float]:
     start = time.perf_counter()
     slave = Slave(path, f"bench_{name}", logging=False)
-    slave.setup(0.0, {"filter": FILTERS.index(name) + 1})
+    slave.setup(0.0, {"filter": FILTER_CODES[name]})
     inputs, outputs = slave.block(SENSORS), slave.block(ESTIMATE)
     status = slave.block(["status"])
     inputs.set(u[0])

@@ -2,7 +2,7 @@
 
 Part 1: Euler RMSE (deg, after a 5 s warm-up) of each filter on plant scenarios
 1 (square), 2 (aggressive) and 3 (hover in wind), over several seeds, with the
-default parameters ("gated") and with every test off (``gating_disabled()``).
+default parameters ("gated") and with every test off (``supervision_disabled()``).
 Part 2: a magnetic disturbance on data of the tests' truth generator: for 10 s
 the field is 50% stronger, or rotated 30 deg about the vertical or about east;
 heading error during and after it, and the largest total attitude error.
@@ -22,8 +22,8 @@ import numpy as np
 from estimator import FILTERS, EstimatorParams, run_batch
 from estimator.metrics import attitude_error_angle, euler_error
 from estimator.model import D
-from estimator.params import CHI2_999_1DOF
 from estimator.rotations import so3_exp
+from estimator.variables import CHI2_999_1DOF
 from plant import PlantConfig, simulate
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
@@ -34,7 +34,7 @@ WARM_UP = 5.0
 
 def settings(filter_name: str) -> dict[str, EstimatorParams]:
     gated = EstimatorParams(filter=filter_name)
-    return {"off": gated.gating_disabled(), "gated": gated}
+    return {"off": gated.supervision_disabled(), "gated": gated}
 
 
 def plant_table(filters: list[str], seeds: int, duration: float) -> None:

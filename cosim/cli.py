@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from estimator import FILTERS
+from estimator.variables import FILTER_CODES
 from plant import SCENARIOS
 
 from .fmu import FmuError, exit_process
@@ -238,7 +239,7 @@ def _replay(args: argparse.Namespace) -> None:
               f"the longest {longest:.3f} s at {at:.1f} s")
     estimates = {}
     for name in _filters(args.filter):
-        parameters["filter"] = FILTERS.index(name) + 1
+        parameters["filter"] = FILTER_CODES[name]
         estimates[name] = replay(recording, estimator_fmu, parameters, f"replay_{name}",
                                  _progress(name, len(recording.time)))
     if recording.reference != TRUTH and recording.quaternion is not None:

@@ -23,15 +23,16 @@ from typing import Any
 
 import numpy as np
 
-from estimator import FILTERS, STATE_NAMES
+from estimator import FILTERS
+from estimator.variables import FILTER_CODES, INPUTS, OUTPUTS
 from fmu_src.build import ROOT, build, is_stale
 from plant import OUTPUT_NAMES as PLANT_OUTPUTS
 
 from .fmu import Slave
 
-SENSORS = tuple(f"{sensor}_{axis}" for sensor in ("gyro", "acc", "mag") for axis in "xyz")
+SENSORS = INPUTS
 TRUTH = tuple(name for name in PLANT_OUTPUTS if name not in SENSORS)
-ESTIMATE = STATE_NAMES + tuple(f"std_{name}" for name in STATE_NAMES) + ("nis",)
+ESTIMATE = tuple(name for name in OUTPUTS if name != "status")
 DIST = ROOT / "dist"
 
 
@@ -146,7 +147,7 @@ def cosimulate(config: CosimConfig, estimator_fmu: Path | None = None,
     estimators = {}
     for name in config.filters:
         slave = Slave(estimator_fmu, f"estimator_{name}")
-        slave.setup(0.0, {"filter": FILTERS.index(name) + 1, "seed": config.seed,
+        slave.setup(0.0, {"filter": FILTER_CODES[name], "seed": config.seed,
                           **config.estimator_parameters}, stop_time=config.duration)
         estimators[name] = slave
     try:

@@ -2,15 +2,15 @@
 
 A filter holds its estimate at the time of the last operation and offers:
 
-- ``predict(u, dt, rotation)``: apply the known body rotation
-  ``D -> exp([rotation]x) D`` if given (the estimator uses it to replace the
-  previous step's held gyro sample by the interpolated one), then propagate
-  over ``dt`` (s) with the gyro sample ``u`` (rad/s) held, in substeps no
-  longer than ``max_substep``;
-- ``innovation(y, rows)`` and ``correct(innovation)``: the measurement update,
-  split so that the caller can gate the innovation in between;
-  ``innovation_of(measurement)`` does the same for a pseudo-measurement with
-  its own ``h`` (the heading-only magnetometer update);
+- ``predict(u, dt, rotation, rotation_variance)``: apply the known body
+  rotation ``D -> exp([rotation]x) D`` if given (the estimator uses it to
+  replace the previous step's held gyro sample by the interpolated one), then
+  propagate over ``dt`` (s) with the gyro sample ``u`` (rad/s) held, in
+  substeps no longer than ``max_substep``, adding ``rotation_variance`` (rad^2,
+  isotropic in body axes) spread over the substeps to the gyro noise;
+- ``innovation(measurement)`` and ``correct(measurement, innovation)``: the
+  measurement update (``measurements.py``), split so that supervision can test
+  or inflate the innovation in between;
 - ``mean``, ``covariance``: the estimate (Euler angles in the canonical ranges);
 - ``get_state()`` / ``set_state()``: everything the filter remembers, as a
   JSON-serialisable dict (the FMU's ``getFMUstate`` uses this).
@@ -20,36 +20,16 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
-from typing import Any, Protocol
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from .innovation import Innovation
+from .measurements import Measurement
 from .model import AttitudeModel
+from .records import array_field, from_dict, to_dict
 from .rotations import canonical_euler
-
-
-class Measurement(Protocol):
-    """A measurement other than the sensor rows of ``model.h`` (see ``model.HeadingMeasurement``).
-
-    ``rows`` labels its rows (indices of ``y = [acc/g; mag/|m_g|]`` it stands for),
-    ``y`` the measured values, ``R`` their noise covariance, ``h(x)`` the prediction
-    for one state or a stack (shape ``(..., len(rows))``), ``h_and_H(x)`` the
-    prediction and Jacobian at one state.
-    """
-
-    rows: np.ndarray
-
-    @property
-    def y(self) -> np.ndarray: ...
-
-    @property
-    def R(self) -> np.ndarray: ...
-
-    def h(self, x: np.ndarray) -> np.ndarray: ...
-
-    def h_and_H(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]: ...
-
 
 #: Jacobian of the Euler branch switch (phi + pi, pi - theta, psi + pi) on the full state.
 BRANCH_SWITCH = np.diag([1.0, -1.0, 1.0, 1.0, 1.0, 1.0])
@@ -88,20 +68,17 @@ class AttitudeFilter(ABC):
         """Restart from the Gaussian ``N(x0, P0)``."""
 
     @abstractmethod
-    def predict(self, u: np.ndarray, dt: float, rotation: np.ndarray | None = None) -> None:
+    def predict(self, u: np.ndarray, dt: float, rotation: np.ndarray | None = None,
+                rotation_variance: float = 0.0) -> None:
         """Rotate by ``exp([rotation]x)``, then propagate ``dt`` seconds with ``u`` held."""
 
     @abstractmethod
-    def innovation(self, y: np.ndarray, rows: np.ndarray) -> Innovation:
-        """Predict the rows ``rows`` of the measurement ``y``."""
+    def innovation(self, measurement: Measurement) -> Innovation:
+        """Predict ``measurement`` from the current estimate."""
 
     @abstractmethod
-    def innovation_of(self, measurement: Measurement) -> Innovation:
-        """Predict a scalar or vector pseudo-measurement (e.g. ``model.HeadingMeasurement``)."""
-
-    @abstractmethod
-    def correct(self, innovation: Innovation) -> None:
-        """Measurement update with a (possibly gated) innovation."""
+    def correct(self, measurement: Measurement, innovation: Innovation) -> None:
+        """Measurement update with ``innovation`` (from ``innovation``, possibly inflated)."""
 
     @abstractmethod
     def get_state(self) -> dict[str, Any]:
@@ -112,52 +89,58 @@ class AttitudeFilter(ABC):
         """Restore what ``get_state`` returned."""
 
 
+@dataclass
+class GaussianState:
+    """What the CDEKF and CDUKF remember: mean ``x`` and covariance ``P``."""
+
+    x: np.ndarray = array_field(6)
+    P: np.ndarray = array_field(6, 6)
+
+
 class GaussianFilter(AttitudeFilter):
     """Shared part of the CDEKF and CDUKF: the estimate is a mean ``x`` and covariance ``P``."""
 
     def __init__(self, model: AttitudeModel, max_substep: float) -> None:
         super().__init__(model, max_substep)
-        self.x = np.zeros(6)
-        self.P = np.eye(6)
+        self.state = GaussianState()
 
     @property
     def mean(self) -> np.ndarray:
-        return self.x
+        return self.state.x
 
     @property
     def covariance(self) -> np.ndarray:
-        return self.P
+        return self.state.P
 
     def reset(self, x0: np.ndarray, P0: np.ndarray) -> None:
-        self.x = np.array(x0, dtype=float)
-        self.P = np.array(P0, dtype=float)
+        self.state = GaussianState(np.array(x0, dtype=float), np.array(P0, dtype=float))
         self._canonicalize()
 
-    def correct(self, innovation: Innovation) -> None:
-        if len(innovation.rows) == 0:
-            return
+    def correct(self, measurement: Measurement, innovation: Innovation) -> None:
         K = innovation.gain()
-        self.x = self.x + K @ innovation.nu
-        self.P = symmetrize(self._posterior_covariance(K, innovation))
+        P = self._posterior_covariance(measurement, K, innovation)  # at the prior mean
+        self.state.x = self.state.x + K @ innovation.nu
+        self.state.P = symmetrize(P)
         self._canonicalize()
 
-    def _posterior_covariance(self, K: np.ndarray, innovation: Innovation) -> np.ndarray:
+    def _posterior_covariance(self, measurement: Measurement, K: np.ndarray,
+                              innovation: Innovation) -> np.ndarray:
         """``P - K S K'``; the CDEKF overrides this with the Joseph form."""
-        return self.P - K @ innovation.S @ K.T
+        return self.state.P - K @ innovation.S @ K.T
 
     def _canonicalize(self) -> None:
         """Bring the Euler angles to the canonical ranges (theta in [-pi/2, pi/2])."""
-        phi, theta, psi = self.x[:3].tolist()
+        x = self.state.x
+        phi, theta, psi = x[:3].tolist()
         if abs(theta) <= math.pi / 2 and -math.pi < phi <= math.pi and -math.pi < psi <= math.pi:
             return
-        alpha, flipped = canonical_euler(self.x[:3])
-        self.x = np.concatenate([alpha, self.x[3:]])
+        alpha, flipped = canonical_euler(x[:3])
+        self.state.x = np.concatenate([alpha, x[3:]])
         if flipped:
-            self.P = BRANCH_SWITCH @ self.P @ BRANCH_SWITCH
+            self.state.P = BRANCH_SWITCH @ self.state.P @ BRANCH_SWITCH
 
     def get_state(self) -> dict[str, Any]:
-        return {"x": self.x.tolist(), "P": self.P.tolist()}
+        return to_dict(self.state)
 
     def set_state(self, state: dict[str, Any]) -> None:
-        self.x = np.array(state["x"], dtype=float)
-        self.P = np.array(state["P"], dtype=float)
+        self.state = from_dict(GaussianState, state)

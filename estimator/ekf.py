@@ -17,8 +17,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .base import GaussianFilter, Measurement, substeps, symmetrize
+from .base import GaussianFilter, substeps, symmetrize
 from .innovation import Innovation
+from .measurements import Measurement
 from .model import held_rate_transition
 from .rotations import so3_exp
 
@@ -26,30 +27,28 @@ from .rotations import so3_exp
 class CDEKF(GaussianFilter):
     """CDEKF on the state ``[phi, theta, psi, beta]`` of ``PROBLEM.md``."""
 
-    def predict(self, u: np.ndarray, dt: float, rotation: np.ndarray | None = None) -> None:
+    def predict(self, u: np.ndarray, dt: float, rotation: np.ndarray | None = None,
+                rotation_variance: float = 0.0) -> None:
         count, step = substeps(dt, self.max_substep)
         E0 = None if rotation is None else so3_exp(rotation)
-        x, P = self.x, self.P
+        x, P = self.state.x, self.state.P
         for _ in range(count):
             x, Phi, A_end = held_rate_transition(x, u, step, E0)
-            P = Phi @ P @ Phi.T + self.model.discrete_noise(A_end, step)
+            P = Phi @ P @ Phi.T + self.model.discrete_noise(A_end, step,
+                                                            rotation_variance / count)
             E0 = None
-        self.x, self.P = x, symmetrize(P)
+        self.state.x, self.state.P = x, symmetrize(P)
 
-    def innovation(self, y: np.ndarray, rows: np.ndarray) -> Innovation:
-        y_hat, H = self.model.h_and_H(self.x)
-        return self._linearized(rows, y[rows], y_hat[rows], H[rows], self.model.R_rows(rows))
+    def innovation(self, measurement: Measurement) -> Innovation:
+        """The measurement linearised at ``x``: ``S = H P H' + R``, ``Pxy = P H'``."""
+        y_hat, H = measurement.h_and_H(self.state.x)
+        Pxy = self.state.P @ H.T
+        return Innovation(y=measurement.y, y_hat=y_hat, S=H @ Pxy + measurement.R, Pxy=Pxy,
+                          R=measurement.R)
 
-    def innovation_of(self, measurement: Measurement) -> Innovation:
-        y_hat, H = measurement.h_and_H(self.x)
-        return self._linearized(measurement.rows, measurement.y, y_hat, H, measurement.R)
-
-    def _linearized(self, rows, y, y_hat, H, R) -> Innovation:
-        """The innovation of the measurement linearised at ``x``: ``S = H P H' + R``."""
-        Pxy = self.P @ H.T
-        return Innovation(rows=rows, y=y, y_hat=y_hat, S=H @ Pxy + R, Pxy=Pxy, R=R, H=H)
-
-    def _posterior_covariance(self, K: np.ndarray, innovation: Innovation) -> np.ndarray:
-        """Joseph form ``(I - K H) P (I - K H)' + K R K'``."""
-        I_KH = np.eye(6) - K @ innovation.H
-        return I_KH @ self.P @ I_KH.T + K @ innovation.R @ K.T
+    def _posterior_covariance(self, measurement: Measurement, K: np.ndarray,
+                              innovation: Innovation) -> np.ndarray:
+        """Joseph form ``(I - K H) P (I - K H)' + K R K'``, ``H`` at the prior mean."""
+        _, H = measurement.h_and_H(self.state.x)
+        I_KH = np.eye(6) - K @ H
+        return I_KH @ self.state.P @ I_KH.T + K @ innovation.R @ K.T

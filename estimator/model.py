@@ -219,14 +219,6 @@ class AttitudeModel:
         """The same model with another local field ``m_g`` (ENU, magnetometer unit)."""
         return replace(self, mag_ref=tuple(float(v) for v in mag_ref))
 
-    def R_rows(self, rows: np.ndarray) -> np.ndarray:
-        """The block of ``R`` for the measurement rows ``rows``."""
-        return np.diag(self.R.diagonal()[rows])
-
-    def measurement(self, acc: np.ndarray, mag: np.ndarray) -> np.ndarray:
-        """Normalised measurement ``y = [acc / g; mag / |m_g|]``."""
-        return np.concatenate([np.asarray(acc) / self.g, np.asarray(mag) / self.m_norm])
-
     def h(self, x: np.ndarray) -> np.ndarray:
         """``h(x)`` with this model's reference direction ``n``."""
         return h(x, self.n)
@@ -235,7 +227,8 @@ class AttitudeModel:
         """``h(x)`` and ``dh/dx`` of one state, sharing ``D(alpha)``."""
         return measurement_and_jacobian(x, self.n)
 
-    def discrete_noise(self, A_end: np.ndarray, dt: float) -> np.ndarray:
+    def discrete_noise(self, A_end: np.ndarray, dt: float, rotation_variance: float = 0.0
+                       ) -> np.ndarray:
         r"""Covariance of the process noise accumulated over ``dt`` (s).
 
         The exact solution of the noise part of ``dP/dt = F P + P F' + G Q G'``
@@ -246,10 +239,12 @@ class AttitudeModel:
         attitude, ``drift^2 dt^3/3`` (and the cross term ``-drift^2 dt^2/2``;
         these two neglect the rotation during ``dt``, a relative error of
         ``|omega| dt`` on terms of order 1e-16 with the defaults).
+        ``rotation_variance`` (rad^2) is a further isotropic body-rotation
+        error of the substep (``rate_error_variance``), added like the gyro noise.
         """
         q_gy, q_d = self.gyro_noise_density**2, self.gyro_bias_drift**2
         out = np.empty((6, 6))
-        out[:3, :3] = (q_gy * dt + q_d * dt**3 / 3.0) * (A_end @ A_end.T)
+        out[:3, :3] = (q_gy * dt + q_d * dt**3 / 3.0 + rotation_variance) * (A_end @ A_end.T)
         out[:3, 3:] = (-q_d * dt**2 / 2.0) * A_end
         out[3:, :3] = out[:3, 3:].T
         out[3:, 3:] = q_d * dt * np.eye(3)
@@ -303,78 +298,3 @@ def held_rate_transition(
     Phi[:3, :3] = A_new @ E @ B(alpha)
     Phi[:3, 3:] = -dt * (A_new @ so3_left_jacobian(phi))
     return np.concatenate([alpha_new, beta]), Phi, A_new
-
-
-@dataclass(frozen=True)
-class HeadingMeasurement:
-    r"""Scalar magnetometer pseudo-measurement that observes only the heading.
-
-    The measured field (body axes) with its component along the estimated
-    vertical ``u = D(alpha_hat) e3`` removed, normalised, is ``level``; in
-    ground axes it should point to magnetic north, so its east component
-
-    .. math::  z = h(x) = e^T D(\alpha)^T \mathrm{level},
-        \qquad e = \frac{n \times e_3}{|n \times e_3|}\ \text{(east)}
-
-    is zero up to noise (``y = 0``). At the estimate ``D^T level`` is
-    horizontal, so to first order ``z`` changes only with a rotation about the
-    ground vertical: the update cannot move roll and pitch (it still moves the
-    bias correlated with heading). ``dh/dalpha = (level x D e)^T B(alpha)``.
-    The pseudo-measurement uses the estimated tilt; the resulting error,
-    ``tan(dip)`` times the tilt error, is neglected (0.03 deg against the
-    1.4 deg noise of one sample with the defaults).
-
-    Attributes
-    ----------
-    level : unit vector, body axes (see above).
-    east : unit vector, ground axes.
-    variance : variance of ``z`` (``(sigma_mag / |m_g|)^2 / |level part|^2``).
-    """
-
-    level: np.ndarray
-    east: np.ndarray
-    variance: float
-
-    rows = np.array([3])
-    """Row label of the pseudo-measurement (the first magnetometer row)."""
-
-    @classmethod
-    def from_sample(
-        cls, model: AttitudeModel, alpha_hat: np.ndarray, mag: np.ndarray
-    ) -> HeadingMeasurement | None:
-        """The pseudo-measurement of one magnetometer sample (None if the field looks vertical)."""
-        up = D(alpha_hat)[:, 2]
-        m = np.asarray(mag, dtype=float) / model.m_norm
-        level = m - (m @ up) * up
-        norm = float(np.linalg.norm(level))
-        east = np.cross(model.n, E3)
-        east_norm = float(np.linalg.norm(east))
-        if norm < 1e-3 or east_norm < 1e-3:
-            return None
-        variance = (model.mag_noise_std / model.m_norm / norm) ** 2
-        return cls(level=level / norm, east=east / east_norm, variance=variance)
-
-    @property
-    def y(self) -> np.ndarray:
-        """The measured value (zero)."""
-        return np.zeros(1)
-
-    @property
-    def R(self) -> np.ndarray:
-        """Noise covariance (1 x 1)."""
-        return np.array([[self.variance]])
-
-    def h(self, x: np.ndarray) -> np.ndarray:
-        """``z`` of one state or a stack of them, shape ``(..., 1)``."""
-        Dm = D(np.asarray(x, dtype=float)[..., :3])
-        ground = np.einsum("...ji,j->...i", Dm, self.level)
-        return (ground @ self.east)[..., None]
-
-    def h_and_H(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``z`` and ``dz/dx`` (1 x 6) of one state."""
-        alpha = np.asarray(x, dtype=float)[:3]
-        Dm = D(alpha)
-        east_body = Dm @ self.east
-        Hm = np.zeros((1, 6))
-        Hm[0, :3] = np.cross(self.level, east_body) @ B(alpha)
-        return np.array([float(self.level @ east_body)]), Hm

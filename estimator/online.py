@@ -1,46 +1,33 @@
 """The online estimator: one filter driven by the timing rule of ``INTERFACE.md``.
 
 ``Estimator.step(gyro, acc, mag, dt)`` is exactly what the FMU's ``doStep(t, dt)``
-does with the samples at ``t``:
+does with the samples at ``t``. It reads as its phases:
 
-1. the accelerometer and magnetometer samples at ``t`` update the estimate
-   (or align it, the first time, when ``init_from_data`` is set);
-2. the estimate is propagated to ``t + dt`` with the gyro sample at ``t`` held,
-   after correcting the previous step's rotation from its held gyro sample to
-   the gyro interpolated linearly between that sample and this one: the body
-   rotation ``-(u_k - u_{k-1}) dt_{k-1} / 2``. This removes the half-step lag
-   of a zero-order hold (about 0.3 deg at 60 deg/s and 100 Hz) at no extra
-   propagation cost; the correction lands one update late, which changes the
-   update by a fraction ``K H`` of a rotation of order ``dot(omega) dt^2``.
+1. **screen** the samples (``supervision/screening.py``): non-finite, invalid
+   and all-zero vectors never reach the filter;
+2. **align** from the first usable accelerometer and magnetometer pair when
+   ``init_from_data`` / ``mag_ref_from_data`` ask for it (TRIAD);
+3. **update** with each measurement kind in turn, each built and tested by its
+   supervision module: the gravity direction (``accelerometer.py``), the field
+   direction or heading (``magnetometer.py``), the zero-rate pseudo-measurement
+   at rest (``rest.py``); then the lost-track check (``recovery.py``);
+4. **predict** to ``t + dt`` with the gyro sample at ``t`` held, after
+   correcting the previous step's rotation from its held gyro sample to the
+   gyro interpolated linearly between that sample and this one (the body
+   rotation ``-(u_k - u_{k-1}) dt_{k-1} / 2``, which removes the half-step lag
+   of a zero-order hold: about 0.3 deg at 60 deg/s and 100 Hz). The gyro's
+   own rate error (``gyro_scale_error``) enters the process noise
+   (``rate_error_variance``), the error of holding the sample over the coming
+   step the reported covariance (``forecast_variance``).
 
 The returned ``Output`` is therefore the estimate at ``t + dt`` given the
-samples up to ``t``. Unusable samples are skipped and flagged in ``status``;
-nothing non-finite ever reaches the filter.
-
-Lost-track recovery: when, for more than ``gate_timeout`` seconds without a
-break, the accelerometer's raw NIS (its noise not inflated) exceeds
-``acc_gate`` and the magnetometer is rejected (or past its gate timeout),
-while both norms are plausible, the estimate itself is wrong and
-overconfident: e.g. after gyro samples at full scale (35 rad/s for 10 ms is a
-20 deg rotation). Neither the adaptive accelerometer noise, which reads the
-tilt error as an acceleration, nor the gate timeout's inflated-noise updates,
-whose gain shrinks as the innovation grows, can fix that, and the dip test
-keeps the magnetometer out. So the attitude is re-aligned from the current
-samples (TRIAD, one-sigma ``std_att0``), the bias estimate and its covariance
-kept, and ``Status.REINITIALIZED`` is set. One sensor disagreeing alone
-(acceleration, magnetic disturbance) never triggers it. Saturated (full-scale)
-gyro samples are not detected as such: they are used as they are (no status
-bit), and this recovery limits how long they leave the estimate wrong
-(about ``gate_timeout`` plus a few seconds).
-
-The sensor tests before each update (gates, norm and dip checks) are in
-``gating.py``.
+samples up to ``t``.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -49,18 +36,32 @@ from .alignment import reference_from_data, triad
 from .base import AttitudeFilter
 from .ekf import CDEKF
 from .enkf import CDEnKF
-from .gating import SensorGates, inflate
-from .innovation import ACC_ROWS, MAG_ROWS, in_rows
-from .model import AttitudeModel, HeadingMeasurement
-from .params import CHI2_999_3DOF, EstimatorParams
+from .innovation import Innovation
+from .measurements import Measurement
+from .model import A, AttitudeModel
+from .params import EstimatorParams
+from .records import array_field, from_dict, to_dict
+from .rotations import so3_exp
 from .status import Status
+from .supervision.accelerometer import AccelerometerState, AccelerometerSupervisor
+from .supervision.gate import Decision
+from .supervision.magnetometer import MagnetometerState, MagnetometerSupervisor
+from .supervision.recovery import LostTrack, RecoveryState
+from .supervision.rest import RestDetector, RestState
+from .supervision.screening import usable
 from .ukf import CDUKF
+from .variables import OUTPUTS
 
-STATE_NAMES = ("phi", "theta", "psi", "bias_x", "bias_y", "bias_z")
-OUTPUT_NAMES = STATE_NAMES + tuple(f"std_{name}" for name in STATE_NAMES) + ("nis", "status")
+STATE_NAMES = OUTPUTS[:6]
+OUTPUT_NAMES = OUTPUTS
 
 #: Distance from theta = +-90 deg (rad) below which ``Status.NEAR_SINGULARITY`` is set.
 SINGULARITY_MARGIN = math.radians(5.0)
+#: s; correlation time of the gyro's relative rate error (``gyro_scale_error``): the
+#: rotation error it causes grows like a random walk over rotations of about this length.
+SCALE_ERROR_TIME = 0.5
+#: Version of the ``get_state`` layout.
+STATE_VERSION = 2
 
 
 @dataclass(frozen=True)
@@ -71,7 +72,7 @@ class Output:
     ----------
     x : ``[phi, theta, psi]`` (rad, canonical ranges) and ``[bias_x, bias_y, bias_z]`` (rad/s).
     P : covariance of ``x`` (6 x 6).
-    nis : normalised innovation squared of this step's update (0 when none).
+    nis : normalised innovation squared of this step's updates (0 when none).
     status : ``Status`` bits of this step.
     """
 
@@ -85,13 +86,39 @@ class Output:
         """One-sigma of each entry of ``x``."""
         return np.sqrt(np.diag(self.P))
 
-    def as_dict(self) -> dict[str, float | int]:
-        """The FMU output variables by name."""
-        return dict(zip(OUTPUT_NAMES, self.values(), strict=True))
-
     def values(self) -> list[float | int]:
         """The FMU output values in ``OUTPUT_NAMES`` order (Python floats, status an int)."""
         return [*self.x.tolist(), *self.std.tolist(), float(self.nis), int(self.status)]
+
+
+@dataclass
+class EstimatorState:
+    """What the estimator itself remembers (the filter and supervisors keep their own)."""
+
+    needs_alignment: bool = False
+    needs_reference: bool = False
+    have_previous: bool = False
+    previous_gyro: np.ndarray = array_field(3)
+    """rad/s, the gyro sample of the previous step."""
+    previous_dt: float = 0.0
+    held_rate: np.ndarray = array_field(3)
+    """rad/s, the gyro rate the previous step's forecast held."""
+    forecast_variance: float = 0.0
+    """rad^2, the held sample's error in the reported forecast (``forecast_variance``)."""
+    output_x: np.ndarray = array_field(6)
+    output_P: np.ndarray = array_field(6, 6)
+    output_nis: float = 0.0
+    output_status: int = 0
+
+
+@dataclass
+class SupervisionState:
+    """The supervision modules' records, for ``get_state``."""
+
+    accelerometer: AccelerometerState = field(default_factory=AccelerometerState)
+    magnetometer: MagnetometerState = field(default_factory=MagnetometerState)
+    rest: RestState = field(default_factory=RestState)
+    recovery: RecoveryState = field(default_factory=RecoveryState)
 
 
 def make_filter(params: EstimatorParams, model: AttitudeModel) -> AttitudeFilter:
@@ -104,17 +131,6 @@ def make_filter(params: EstimatorParams, model: AttitudeModel) -> AttitudeFilter
             alpha=params.ukf_alpha, beta=params.ukf_beta, kappa=params.ukf_kappa,
         )
     return CDEnKF(model, params.max_substep, ensemble_size=params.ensemble_size, seed=params.seed)
-
-
-def _usable(sample: np.ndarray, valid: bool, rejected: Status) -> tuple[bool, Status]:
-    """Whether a vector sample can be used, and the status bit that explains why not."""
-    if not valid:
-        return False, Status(0)
-    if not np.all(np.isfinite(sample)):
-        return False, Status.INPUT_NOT_FINITE
-    if not np.any(sample):
-        return False, rejected
-    return True, Status(0)
 
 
 class Estimator:
@@ -133,23 +149,19 @@ class Estimator:
         """Return to the state right after construction."""
         p = self.params
         model = AttitudeModel(
-            gyro_noise_density=p.gyro_noise_density,
-            gyro_bias_drift=p.gyro_bias_drift,
-            acc_noise_std=p.acc_noise_std,
-            mag_noise_std=p.mag_noise_std,
-            g=p.g,
+            gyro_noise_density=p.gyro_noise_density, gyro_bias_drift=p.gyro_bias_drift,
+            acc_noise_std=p.acc_noise_std, mag_noise_std=p.mag_noise_std, g=p.g,
             mag_ref=p.mag_ref,
         )
         self.filter = make_filter(p, model)
         self.filter.reset(self._initial_state(p.attitude0), self._initial_covariance())
-        self._needs_alignment = p.init_from_data
-        self._needs_reference = p.mag_ref_from_data
-        self._u_prev: np.ndarray | None = None
-        self._dt_prev = 0.0
-        self.gates = SensorGates(p)
-        self._lost_time = 0.0  # s, both sensors rejected by the estimate-based tests
-        self._acc_raw_nis = 0.0  # NIS of this step's accelerometer rows, noise not inflated
-        self.output = self._output(0.0, Status(0))
+        self.accelerometer = AccelerometerSupervisor(p)
+        self.magnetometer = MagnetometerSupervisor(p)
+        self.rest = RestDetector(p)
+        self.recovery = LostTrack(p)
+        self.state = EstimatorState(needs_alignment=p.init_from_data,
+                                    needs_reference=p.mag_ref_from_data)
+        self._set_output(0.0, Status(0))
 
     def _initial_state(self, attitude: np.ndarray) -> np.ndarray:
         return np.concatenate([np.asarray(attitude, dtype=float), self.params.bias0])
@@ -157,6 +169,13 @@ class Estimator:
     def _initial_covariance(self) -> np.ndarray:
         p = self.params
         return np.diag([p.std_att0**2] * 3 + [p.std_bias0**2] * 3)
+
+    @property
+    def output(self) -> Output:
+        """The last estimate (what the FMU outputs show)."""
+        s = self.state
+        return Output(x=s.output_x.copy(), P=s.output_P.copy(), nis=s.output_nis,
+                      status=s.output_status)
 
     def initialize(
         self, acc: np.ndarray, mag: np.ndarray, acc_valid: bool = True, mag_valid: bool = True
@@ -168,24 +187,12 @@ class Estimator:
         the first usable pair in ``step``. Returns the estimate at the start time.
         """
         acc, mag = np.asarray(acc, dtype=float), np.asarray(mag, dtype=float)
-        acc_ok, status = _usable(acc, acc_valid, Status(0))
-        mag_ok, mag_status = _usable(mag, mag_valid, Status(0))
+        acc_ok, status = usable(acc, acc_valid, Status(0))
+        mag_ok, mag_status = usable(mag, mag_valid, Status(0))
         if acc_ok and mag_ok:
-            status = self._align(acc, mag)
-        self.output = self._output(0.0, status | mag_status)
+            status |= self._align(acc, mag)
+        self._set_output(0.0, status | mag_status)
         return self.output
-
-    def _align(self, acc: np.ndarray, mag: np.ndarray) -> Status:
-        """Take the field reference and/or the attitude from one usable sample pair."""
-        if self._needs_reference:
-            self.filter.model = self.filter.model.with_reference(reference_from_data(acc, mag))
-            self._needs_reference = False
-        if not self._needs_alignment:
-            return Status(0)
-        self._needs_alignment = False
-        attitude = triad(acc, mag, self.filter.model.n)
-        self.filter.reset(self._initial_state(attitude), self._initial_covariance())
-        return Status.REINITIALIZED
 
     def step(
         self,
@@ -209,57 +216,102 @@ class Estimator:
         if not (math.isfinite(dt) and dt > 0):
             raise ValueError(f"dt must be a finite number > 0, got {dt!r}")
         gyro, acc, mag = (np.asarray(v, dtype=float) for v in (gyro, acc, mag))
-        status = Status(0)
-
-        if np.all(np.isfinite(gyro)):
-            u = gyro
-        else:
-            status |= Status.INPUT_NOT_FINITE
-            u = self._u_prev if self._u_prev is not None else self.filter.mean[3:].copy()
-
-        acc_ok, acc_status = _usable(acc, acc_valid, Status.ACC_REJECTED)
-        mag_ok, mag_status = _usable(mag, mag_valid, Status.MAG_REJECTED)
+        u, status = self._screen_gyro(gyro)
+        acc_ok, acc_status = usable(acc, acc_valid, Status.ACC_REJECTED)
+        mag_ok, mag_status = usable(mag, mag_valid, Status.MAG_REJECTED)
         status |= acc_status | mag_status
-        nis = 0.0
-        if (self._needs_alignment or self._needs_reference) and acc_ok and mag_ok:
+        if (self.state.needs_alignment or self.state.needs_reference) and acc_ok and mag_ok:
             status |= self._align(acc, mag)
-        rotation = None
+        nis = 0.0
         if not status & Status.REINITIALIZED:
-            if mag_ok and self._needs_reference:
-                mag_ok, status = False, status | Status.MAG_REJECTED
-            nis, gate_status = self._update(acc, mag, acc_ok, mag_ok, dt)
-            status |= gate_status
-            if self._u_prev is not None:
-                rotation = -(u - self._u_prev) * (self._dt_prev / 2.0)
-            if self._lost(acc, mag, acc_ok, mag_ok, gate_status, dt):
-                status |= self._realign(acc, mag)
-                rotation = None
-
-        self.filter.predict(u, dt, rotation)
-        self._u_prev, self._dt_prev = u, dt
-        self.output = self._output(nis, status)
+            nis, update_status = self._update(u, acc if acc_ok else None,
+                                              mag if mag_ok else None, dt,
+                                              gyro_ok=not status & Status.INPUT_NOT_FINITE)
+            status |= update_status
+        self._predict(u, dt, correct_previous=not status & Status.REINITIALIZED)
+        self._set_output(nis, status)
         return self.output
 
-    def _lost(
-        self, acc: np.ndarray, mag: np.ndarray, acc_ok: bool, mag_ok: bool, gate_status: Status,
-        dt: float,
-    ) -> bool:
-        """Whether both sensors have disagreed with the estimate for ``gate_timeout`` s."""
-        p = self.params
-        plausible = (acc_ok and mag_ok and self.gates.acc_plausible(acc)
-                     and self.gates.mag_norm_plausible(mag, self.filter.model.m_norm))
+    def _screen_gyro(self, gyro: np.ndarray) -> tuple[np.ndarray, Status]:
+        """The gyro sample to use: this one if finite, else the previous one (or the bias)."""
+        if np.all(np.isfinite(gyro)):
+            return gyro, Status(0)
+        s = self.state
+        fallback = s.previous_gyro if s.have_previous else self.filter.mean[3:].copy()
+        return fallback, Status.INPUT_NOT_FINITE
 
-        # The accelerometer's own noise inflation (acc_adapt_time) may keep it within its gate,
-        # so its disagreement is judged on the raw NIS; the magnetometer's on its rejection
-        # (or its being past the gate timeout, used with inflated noise).
-        acc_disagrees = self._acc_raw_nis > (p.acc_gate if p.acc_gate > 0 else CHI2_999_3DOF)
-        mag_disagrees = bool(gate_status & Status.MAG_REJECTED) or (
-            0 < p.gate_timeout <= self.gates.gated_time["mag"])
-        if not (plausible and acc_disagrees and mag_disagrees):
-            self._lost_time = 0.0
-            return False
-        self._lost_time += dt
-        return self._lost_time > p.gate_timeout
+    def _align(self, acc: np.ndarray, mag: np.ndarray) -> Status:
+        """Take the field reference and/or the attitude from one usable sample pair."""
+        s = self.state
+        if s.needs_reference:
+            self.magnetometer.set_reference(reference_from_data(acc, mag))
+            s.needs_reference = False
+        if not s.needs_alignment:
+            return Status(0)
+        s.needs_alignment = False
+        attitude = triad(acc, mag, self.magnetometer.state.reference.n)
+        self.filter.reset(self._initial_state(attitude), self._initial_covariance())
+        return Status.REINITIALIZED
+
+    def _update(self, u: np.ndarray, acc: np.ndarray | None, mag: np.ndarray | None,
+                dt: float, gyro_ok: bool) -> tuple[float, Status]:
+        """The measurement updates of one step; returns the summed NIS and the status bits.
+
+        ``acc`` / ``mag`` are None when unusable; ``gyro_ok`` is false when ``u`` is a
+        stand-in for a non-finite gyro sample (then rest cannot be detected).
+        """
+        nis, status = 0.0, Status(0)
+        acc_disagrees = mag_disagrees = False
+        if acc is not None:
+            measurement, acc_status = self.accelerometer.measurement(acc, dt, self.filter)
+            status |= acc_status
+            acc_disagrees = self.accelerometer.disagrees(acc, self.filter)
+            if measurement is not None:
+                _, used, bits = self._apply(measurement, self.accelerometer, dt)
+                nis += used
+                status |= bits | (Status.ACC_REJECTED if bits & Status.ACC_GATED else 0)
+        if mag is not None:
+            if self.state.needs_reference:
+                status |= Status.MAG_REJECTED | Status.MAG_NO_REFERENCE
+            else:
+                rate = u - self.filter.mean[3:]
+                measurement, mag_status = self.magnetometer.measurement(mag, dt, self.filter,
+                                                                        rate)
+                status |= mag_status
+                mag_disagrees = bool(mag_status & Status.MAG_DISTURBED)
+                if measurement is not None:
+                    gated, used, bits = self._apply(measurement, self.magnetometer, dt)
+                    mag_disagrees |= gated
+                    nis += used
+                    status |= bits | (Status.MAG_REJECTED if bits & Status.MAG_GATED else 0)
+        zero_rate, rest_status = self.rest.measurement(u, acc if gyro_ok else None, dt,
+                                                       self.filter)
+        if zero_rate is not None:
+            innovation = self.filter.innovation(zero_rate)
+            self.filter.correct(zero_rate, innovation)
+            nis += innovation.nis
+            status |= rest_status
+        field_norm = self.magnetometer.state.reference.norm
+        if self.recovery.lost(acc, mag, acc_disagrees, mag_disagrees, field_norm, dt):
+            status |= self._realign(acc, mag)
+        return nis, status
+
+    def _apply(self, measurement: Measurement, supervisor: AccelerometerSupervisor |
+               MagnetometerSupervisor, dt: float) -> tuple[bool, float, Status]:
+        """Innovation, gate, correction of one measurement.
+
+        Returns whether the NIS before any inflation exceeded the gate, the NIS
+        of the update made (0 if rejected) and the gate's status bits.
+        """
+        innovation: Innovation = self.filter.innovation(measurement)
+        decision: Decision = supervisor.gate(innovation.nis, dt)
+        above = bool(decision.status & (Status.ACC_GATED | Status.MAG_GATED
+                                        | Status.GATE_TIMEOUT))
+        if not decision.use:
+            return above, 0.0, decision.status
+        innovation = innovation.inflated(decision.inflation)
+        self.filter.correct(measurement, innovation)
+        return above, innovation.nis, decision.status
 
     def _realign(self, acc: np.ndarray, mag: np.ndarray) -> Status:
         """Attitude from TRIAD with ``std_att0``; bias estimate and its covariance kept.
@@ -270,99 +322,83 @@ class Estimator:
         x, P = self.filter.mean, self.filter.covariance
         P0 = self._initial_covariance()
         P0[3:, 3:] = P[3:, 3:]
-        attitude = triad(acc, mag, self.filter.model.n)
+        attitude = triad(acc, mag, self.magnetometer.state.reference.n)
         self.filter.reset(np.concatenate([attitude, x[3:]]), P0)
-        self.gates.gated_time = {"acc": 0.0, "mag": 0.0}
-        self._lost_time = 0.0
+        self.accelerometer.restart()
+        self.magnetometer.restart()
         return Status.REINITIALIZED
 
-    def _update(
-        self, acc: np.ndarray, mag: np.ndarray, acc_ok: bool, mag_ok: bool, dt: float
-    ) -> tuple[float, Status]:
-        """Test the samples, update with those that pass; returns the NIS and the status bits."""
-        p, model = self.params, self.filter.model
-        status = Status(0)
-        self._acc_raw_nis = 0.0
-        if acc_ok and not self.gates.acc_plausible(acc):
-            acc_ok, status = False, status | Status.ACC_REJECTED
-        heading = None
-        if mag_ok and not self.gates.mag_plausible(mag, self.filter):
-            mag_ok, status = False, status | Status.MAG_REJECTED
-        if mag_ok and p.mag_heading_only:
-            heading = HeadingMeasurement.from_sample(model, self.filter.mean[:3], mag)
-            mag_ok = False
-            if heading is None:
-                status |= Status.MAG_REJECTED
-        rows = np.concatenate([ACC_ROWS if acc_ok else [], MAG_ROWS if mag_ok else []]).astype(int)
-        nis = 0.0
-        if len(rows):
-            innovation = self.filter.innovation(model.measurement(acc, mag), rows)
-            blocks = [("acc", ACC_ROWS, p.acc_gate, Status.ACC_REJECTED)] if acc_ok else []
-            if mag_ok:
-                blocks.append(("mag", MAG_ROWS, p.mag_gate, Status.MAG_REJECTED))
-            keep = np.ones(len(rows), bool)
-            factor = np.ones(len(rows))
-            if acc_ok:
-                self._acc_raw_nis = innovation.block_nis(ACC_ROWS)  # before any inflation
-            if acc_ok and p.acc_adapt_time > 0:
-                factor[in_rows(rows, ACC_ROWS)] = self.gates.acc_noise_factor(innovation, dt)
-                innovation = inflate(innovation, factor)
-            for sensor, sensor_rows, gate, bit in blocks:
-                in_block = in_rows(rows, sensor_rows)
-                used, inflation = self.gates.test(sensor, innovation.block_nis(sensor_rows), gate,
-                                                  dt)
-                keep &= ~in_block | used
-                factor[in_block] = inflation
-                status |= Status(0) if used else bit
-            if keep.any():
-                innovation = inflate(innovation.select(keep), factor[keep])
-                self.filter.correct(innovation)
-                nis += innovation.nis
-        if heading is not None:
-            innovation = self.filter.innovation_of(heading)
-            used, inflation = self.gates.test("mag", innovation.nis, p.mag_gate, dt)
-            if used:
-                innovation = inflate(innovation, np.array([inflation]))
-                self.filter.correct(innovation)
-                nis += innovation.nis
-            else:
-                status |= Status.MAG_REJECTED
-        return nis, status
+    def _predict(self, u: np.ndarray, dt: float, correct_previous: bool) -> None:
+        """Propagate to ``t + dt`` (see the module docstring), and the frames that follow it."""
+        s = self.state
+        rotation = None
+        if s.have_previous and correct_previous:
+            rotation = -(0.5 * (u + s.previous_gyro) - s.held_rate) * s.previous_dt
+        variance = self.rate_error_variance(u, dt)
+        self.filter.predict(u, dt, rotation, variance)
+        s.forecast_variance = self.forecast_variance(u, dt)
+        body_rotation = so3_exp(-(u - self.filter.mean[3:]) * dt)
+        if rotation is not None:
+            body_rotation = body_rotation @ so3_exp(rotation)
+        self.accelerometer.advance(body_rotation)
+        s.previous_gyro, s.previous_dt, s.held_rate = u.copy(), dt, u.copy()
+        s.have_previous = True
 
-    def _output(self, nis: float, status: Status) -> Output:
-        x = self.filter.mean.copy()
-        if math.pi / 2 - abs(x[1]) < SINGULARITY_MARGIN:
+    def rate_error_variance(self, u: np.ndarray, dt: float) -> float:
+        r"""Body-rotation error variance (rad^2 per axis) of the step from the gyro's rate error.
+
+        The white gyro noise of ``PROBLEM.md`` does not describe the gyro's
+        relative rate error ``gyro_scale_error`` = ``s`` (scale factor, axis
+        misalignment); correlated over rotations of about ``SCALE_ERROR_TIME`` =
+        ``T``, it adds ``(s |omega|)^2 T dt`` over a step ``dt``.
+        """
+        rate = float(np.linalg.norm(u - self.filter.mean[3:]))
+        return (self.params.gyro_scale_error * rate) ** 2 * SCALE_ERROR_TIME * dt
+
+    def forecast_variance(self, u: np.ndarray, dt: float) -> float:
+        r"""Rotation error variance (rad^2 per axis) of the reported forecast's held sample.
+
+        The output at ``t + dt`` holds the sample at ``t`` over the step. If the
+        rate keeps changing as it did over the previous step, by ``Delta`` over
+        this one, the held rotation is off by about ``|Delta| dt / 2`` along the
+        direction of ``Delta``, which may be any axis: ``(|Delta| dt / 2)^2`` per
+        axis covers it (with a third of it, 1 Hz steps left 5-8 % of the angle
+        errors outside 3 sigma). The next step corrects it
+        (the interpolation), so it enters the reported covariance only.
+        """
+        s = self.state
+        if not s.have_previous:
+            return 0.0
+        change = float(np.linalg.norm(u - s.previous_gyro)) * dt / s.previous_dt
+        return (change * dt / 2.0) ** 2
+
+    def _set_output(self, nis: float, status: Status) -> None:
+        s = self.state
+        s.output_x = self.filter.mean.copy()
+        s.output_P = self.filter.covariance.copy()
+        if s.forecast_variance > 0:
+            A_end = A(s.output_x[:3])
+            s.output_P[:3, :3] += s.forecast_variance * (A_end @ A_end.T)
+        if math.pi / 2 - abs(s.output_x[1]) < SINGULARITY_MARGIN:
             status |= Status.NEAR_SINGULARITY
-        return Output(x=x, P=self.filter.covariance.copy(), nis=nis, status=int(status))
+        s.output_nis, s.output_status = float(nis), int(status)
 
     def get_state(self) -> dict[str, Any]:
         """Everything the estimator remembers (JSON-serialisable)."""
-        return {
-            "filter": self.filter.get_state(),
-            "mag_ref": list(self.filter.model.mag_ref),
-            "needs_alignment": self._needs_alignment,
-            "needs_reference": self._needs_reference,
-            "u_prev": None if self._u_prev is None else self._u_prev.tolist(),
-            "dt_prev": self._dt_prev,
-            "gates": self.gates.get_state(),
-            "lost_time": self._lost_time,
-            "output": {
-                "x": self.output.x.tolist(), "P": self.output.P.tolist(),
-                "nis": self.output.nis, "status": self.output.status,
-            },
-        }
+        supervision = SupervisionState(self.accelerometer.state, self.magnetometer.state,
+                                       self.rest.state, self.recovery.state)
+        return {"version": STATE_VERSION, "estimator": to_dict(self.state),
+                "filter": self.filter.get_state(), "supervision": to_dict(supervision)}
 
     def set_state(self, state: dict[str, Any]) -> None:
-        """Restore what ``get_state`` returned."""
-        self.filter.model = self.filter.model.with_reference(state["mag_ref"])
+        """Restore what ``get_state`` returned (``ValueError`` for another layout version)."""
+        if state.get("version") != STATE_VERSION:
+            raise ValueError(f"estimator state version {state.get('version')!r}, "
+                             f"expected {STATE_VERSION}")
+        self.state = from_dict(EstimatorState, state["estimator"])
         self.filter.set_state(state["filter"])
-        self._needs_alignment = state["needs_alignment"]
-        self._needs_reference = state["needs_reference"]
-        self._u_prev = None if state["u_prev"] is None else np.array(state["u_prev"])
-        self._dt_prev = state["dt_prev"]
-        self.gates.set_state(state["gates"])
-        self._lost_time = float(state.get("lost_time", 0.0))
-        out = state["output"]
-        self.output = Output(
-            x=np.array(out["x"]), P=np.array(out["P"]), nis=out["nis"], status=out["status"]
-        )
+        supervision = from_dict(SupervisionState, state["supervision"])
+        self.accelerometer.state = supervision.accelerometer
+        self.magnetometer.state = supervision.magnetometer
+        self.rest.state = supervision.rest
+        self.recovery.state = supervision.recovery

@@ -1,29 +1,28 @@
 """Estimator parameters: what a user tunes, SI units, validated at construction.
 
-The field names are the FMU parameter names of ``INTERFACE.md`` (vectors are
-tuples here and split into ``_x/_y/_z`` scalars in the FMU).
+The defaults and the allowed ranges come from the FMU variable table
+(``variables.py``): the field names are the FMU parameter names, except the
+vectors ``mag_ref``, ``attitude0`` and ``bias0`` (tuples here, ``_x/_y/_z`` or
+``phi0/theta0/psi0`` scalars in the FMU) and ``filter`` (a name here, an
+integer in the FMU).
+
+The defaults describe the same sensor as the plant's defaults (PROBLEM.md):
+gyro 0.001 rad/s per sample at 100 Hz = 1e-4 rad/s/sqrt(Hz); bias random walk
+1e-6 rad/s per sample at 100 Hz = 1e-5 rad/s^2/sqrt(Hz).
 """
 
 from __future__ import annotations
 
 import math
 import numbers
+import re
 from dataclasses import asdict, dataclass, fields
 from typing import Any
 
-FILTERS = ("ekf", "ukf", "enkf")
-"""Filter names; the FMU's integer ``filter`` parameter is 1 + the index here."""
+from .variables import BY_NAME, FILTER_CODES, PARAMETERS, Variable
 
-# Defaults describe the same sensor as the plant's defaults (PROBLEM.md):
-# gyro 0.001 rad/s per sample at 100 Hz = 1e-4 rad/s/sqrt(Hz); bias random walk
-# 1e-6 rad/s per sample at 100 Hz = 1e-5 rad/s^2/sqrt(Hz).
-DEFAULT_MAG_REF = (0.0, 20.0, -45.0)
-
-# Chi-square quantiles (scipy.stats.chi2.ppf, written out: the package imports only numpy).
-CHI2_999_1DOF = 10.827566170662733
-"""``chi2.ppf(0.999, 1)``: 0.1% of consistent one-row innovations exceed it."""
-CHI2_999_3DOF = 16.26623619623813
-"""``chi2.ppf(0.999, 3)``: 0.1% of consistent three-row innovations exceed it."""
+FILTERS = tuple(FILTER_CODES)
+"""Filter names, in the order of the FMU's integer ``filter`` parameter (1, 2, 3)."""
 
 
 class ParameterError(ValueError):
@@ -37,87 +36,86 @@ class ParameterError(ValueError):
         self.name = name
 
 
+def _start(name: str) -> Any:
+    return BY_NAME[name].start
+
+
+def _vector(*names: str) -> tuple[float, float, float]:
+    return tuple(float(_start(name)) for name in names)
+
+
 @dataclass(frozen=True, kw_only=True)
 class EstimatorParams:
-    """Parameters of the attitude estimator.
+    """Parameters of the attitude estimator (meaning, unit and range: ``variables.VARIABLES``).
 
     Attributes
     ----------
     filter : "ekf" (CDEKF), "ukf" (CDUKF) or "enkf" (CDEnKF).
-    gyro_noise_density : rad/s/sqrt(Hz), sqrt of the PSD of the gyro noise.
-    gyro_bias_drift : rad/s^2/sqrt(Hz), sqrt of the PSD of the bias random walk.
-    acc_noise_std : m/s^2, one-sample sigma of the accelerometer noise.
-    mag_noise_std : uT (the magnetometer's unit), one-sample sigma.
-    g : m/s^2, gravity magnitude.
-    mag_ref : uT, local field ``m_g`` in ground (ENU) components.
-    mag_ref_from_data : take dip and magnitude of ``m_g`` from the first usable
-        accelerometer and magnetometer samples (north = horizontal field).
-    init_from_data : align the initial attitude from the first usable
-        accelerometer and magnetometer samples (TRIAD).
-    attitude0 : rad, initial (phi, theta, psi) when not aligned from data.
-    bias0 : rad/s, initial gyro bias (body axes).
-    std_att0 : rad, initial one-sigma of each Euler angle.
-    std_bias0 : rad/s, initial one-sigma of each bias component.
-    max_substep : s, longest integration substep.
-    ensemble_size : CDEnKF members.
-    seed : seed of the CDEnKF's random generator.
-    ukf_alpha, ukf_beta, ukf_kappa : unscented transform scaling (Wan & van der Merwe).
-    acc_gate : chi-square threshold (3 dof) on the NIS of the accelerometer rows;
-        a sample above it is not used (``Status.ACC_REJECTED``). 0 disables.
-    acc_norm_tolerance : m/s^2; a sample whose norm differs from ``g`` by more
-        is not used (the vehicle accelerates). 0 disables.
-    acc_adapt_time : s, time constant of the estimate of the accelerometer's excess
-        noise (the vehicle's acceleration), taken from the innovations and added to
-        ``acc_noise_std^2`` (the gate applies to the inflated noise). 0 disables.
-    mag_gate : chi-square threshold on the NIS of the magnetometer update
-        (3 dof; with ``mag_heading_only`` the update has 1 dof, and
-        ``CHI2_999_1DOF`` is the matching value). 0 disables.
-    mag_norm_tolerance : fraction; a sample whose norm differs from ``|m_g|``
-        by more than this fraction of ``|m_g|`` is not used. 0 disables.
-    mag_dip_tolerance : rad; a sample whose angle to the estimated vertical
-        differs from that of ``m_g`` by more is not used. 0 disables.
-    mag_heading_only : the magnetometer corrects only the heading (the rotation
-        about the vertical), never roll and pitch.
-    gate_timeout : s; after a sensor has been gated out by its chi-square test
-        for this long without a break, its samples are used again with their
-        noise inflated until the NIS equals the gate (a bounded correction), so
-        a filter that went wrong cannot lock its sensors out for ever. 0 makes
-        every gate soft (always inflate, never reject).
+    gyro_noise_density : rad/s/sqrt(Hz); gyro_bias_drift : rad/s^2/sqrt(Hz).
+    acc_noise_std : m/s^2; mag_noise_std : magnetometer unit (uT); g : m/s^2.
+    mag_ref : uT, local field ``m_g`` (ENU); mag_ref_from_data, init_from_data : bool.
+    attitude0 : rad, initial (phi, theta, psi); bias0 : rad/s; std_att0 : rad;
+    std_bias0 : rad/s; max_substep : s; ensemble_size, seed : CDEnKF;
+    ukf_alpha, ukf_beta, ukf_kappa : unscented transform scaling.
+    acc_gate, acc_norm_tolerance, acc_adapt_time, acc_lowpass_time,
+    acc_correlation_time : accelerometer supervision (``supervision/accelerometer.py``).
+    mag_gate, mag_norm_tolerance, mag_dip_tolerance, mag_heading_only,
+    mag_field_error, mag_correlation_time, mag_reject_time_max, mag_new_field_time,
+    mag_new_field_rate : magnetometer supervision (``supervision/magnetometer.py``).
+    gate_timeout : s, chi-square gates (``supervision/gate.py``).
+    gyro_scale_error : relative gyro rate error (process noise, ``model.py``).
+    rest_detection, rest_gyro_threshold, rest_acc_threshold, rest_time,
+    rest_rate_std : rest detection (``supervision/rest.py``).
     """
 
-    filter: str = "ekf"
-    gyro_noise_density: float = 1e-4
-    gyro_bias_drift: float = 1e-5
-    acc_noise_std: float = 0.05
-    mag_noise_std: float = 0.5
-    g: float = 9.81
-    mag_ref: tuple[float, float, float] = DEFAULT_MAG_REF
-    mag_ref_from_data: bool = False
-    init_from_data: bool = True
-    attitude0: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    bias0: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    std_att0: float = math.radians(10.0)
-    std_bias0: float = 0.05
-    max_substep: float = 0.01
-    ensemble_size: int = 100
-    seed: int = 0
-    ukf_alpha: float = 1.0
-    ukf_beta: float = 2.0
-    ukf_kappa: float = 0.0
-    acc_gate: float = CHI2_999_3DOF
-    acc_norm_tolerance: float = 1.0
-    acc_adapt_time: float = 0.3
-    mag_gate: float = CHI2_999_3DOF
-    mag_norm_tolerance: float = 0.1
-    mag_dip_tolerance: float = math.radians(5.0)
-    mag_heading_only: bool = False
-    gate_timeout: float = 1.0
+    filter: str = FILTERS[_start("filter") - 1]
+    gyro_noise_density: float = _start("gyro_noise_density")
+    gyro_bias_drift: float = _start("gyro_bias_drift")
+    acc_noise_std: float = _start("acc_noise_std")
+    mag_noise_std: float = _start("mag_noise_std")
+    g: float = _start("g")
+    mag_ref: tuple[float, float, float] = _vector("mag_ref_x", "mag_ref_y", "mag_ref_z")
+    mag_ref_from_data: bool = _start("mag_ref_from_data")
+    init_from_data: bool = _start("init_from_data")
+    attitude0: tuple[float, float, float] = _vector("phi0", "theta0", "psi0")
+    bias0: tuple[float, float, float] = _vector("bias0_x", "bias0_y", "bias0_z")
+    std_att0: float = _start("std_att0")
+    std_bias0: float = _start("std_bias0")
+    max_substep: float = _start("max_substep")
+    ensemble_size: int = _start("ensemble_size")
+    seed: int = _start("seed")
+    ukf_alpha: float = _start("ukf_alpha")
+    ukf_beta: float = _start("ukf_beta")
+    ukf_kappa: float = _start("ukf_kappa")
+    acc_gate: float = _start("acc_gate")
+    acc_norm_tolerance: float = _start("acc_norm_tolerance")
+    acc_adapt_time: float = _start("acc_adapt_time")
+    mag_gate: float = _start("mag_gate")
+    mag_norm_tolerance: float = _start("mag_norm_tolerance")
+    mag_dip_tolerance: float = _start("mag_dip_tolerance")
+    gate_timeout: float = _start("gate_timeout")
+    mag_heading_only: bool = _start("mag_heading_only")
+    acc_lowpass_time: float = _start("acc_lowpass_time")
+    acc_correlation_time: float = _start("acc_correlation_time")
+    mag_field_error: float = _start("mag_field_error")
+    mag_correlation_time: float = _start("mag_correlation_time")
+    gyro_scale_error: float = _start("gyro_scale_error")
+    rest_detection: bool = _start("rest_detection")
+    rest_gyro_threshold: float = _start("rest_gyro_threshold")
+    rest_acc_threshold: float = _start("rest_acc_threshold")
+    rest_time: float = _start("rest_time")
+    rest_rate_std: float = _start("rest_rate_std")
+    mag_reject_time_max: float = _start("mag_reject_time_max")
+    mag_new_field_time: float = _start("mag_new_field_time")
+    mag_new_field_rate: float = _start("mag_new_field_rate")
 
-    def gating_disabled(self) -> EstimatorParams:
-        """A copy with every sensor test off: the plain filter of ``PROBLEM.md``."""
+    def supervision_disabled(self) -> EstimatorParams:
+        """A copy with every sensor test and adaptation off: the plain filter of ``PROBLEM.md``."""
         return self.replace(
-            acc_gate=0.0, acc_norm_tolerance=0.0, acc_adapt_time=0.0, mag_gate=0.0,
-            mag_norm_tolerance=0.0, mag_dip_tolerance=0.0, mag_heading_only=False,
+            acc_gate=0.0, acc_norm_tolerance=0.0, acc_adapt_time=0.0, acc_lowpass_time=0.0,
+            mag_gate=0.0, mag_norm_tolerance=0.0, mag_dip_tolerance=0.0, mag_heading_only=False,
+            mag_field_error=0.0, mag_correlation_time=0.0, gyro_scale_error=0.0,
+            rest_detection=False,
         )
 
     def __post_init__(self) -> None:
@@ -130,76 +128,70 @@ class EstimatorParams:
             raise TypeError(f"unknown estimator parameter(s): {', '.join(sorted(unknown))}")
         return EstimatorParams(**{**asdict(self), **changes})
 
+    @property
+    def filter_code(self) -> int:
+        """The FMU's integer ``filter`` parameter of this filter."""
+        return FILTER_CODES[self.filter]
+
+
+_COMPONENT = re.compile(r"(\w+)\[(\d)\]")
+
+
+def fmu_value(params: EstimatorParams, variable: Variable) -> Any:
+    """The value of FMU parameter ``variable`` in ``params``."""
+    if variable.name == "filter":
+        return params.filter_code
+    match = _COMPONENT.fullmatch(variable.field)
+    if match:
+        return getattr(params, match.group(1))[int(match.group(2))]
+    return getattr(params, variable.field)
+
+
+def from_fmu(values: dict[str, Any]) -> EstimatorParams:
+    """``EstimatorParams`` from FMU parameter values by name (raises ``ParameterError``)."""
+    code = values["filter"]
+    if code not in range(1, len(FILTERS) + 1):
+        raise ParameterError("filter", f"1, 2 or 3 ({', '.join(FILTERS)})", code)
+    fields_: dict[str, Any] = {"filter": FILTERS[code - 1]}
+    vectors: dict[str, list[Any]] = {}
+    for variable in PARAMETERS:
+        if variable.name == "filter":
+            continue
+        match = _COMPONENT.fullmatch(variable.field)
+        if match:
+            vectors.setdefault(match.group(1), [None] * 3)[int(match.group(2))] = \
+                values[variable.name]
+        else:
+            fields_[variable.field] = values[variable.name]
+    return EstimatorParams(**fields_, **{name: tuple(v) for name, v in vectors.items()})
+
 
 def _finite(value: Any) -> bool:
     return isinstance(value, numbers.Real) and not isinstance(value, bool) and math.isfinite(value)
 
 
-def _integer(value: Any) -> bool:
-    return isinstance(value, numbers.Integral) and not isinstance(value, bool)
-
-
-def _check_positive(p: EstimatorParams, name: str) -> None:
-    value = getattr(p, name)
-    if not (_finite(value) and value > 0):
-        raise ParameterError(name, "a finite number > 0", value)
-
-
-def _check_vector(p: EstimatorParams, name: str) -> tuple[float, float, float]:
-    value = getattr(p, name)
-    if not (len(value) == 3 and all(_finite(v) for v in value)):
-        raise ParameterError(name, "three finite numbers", value)
-    return value
+def _typed(variable: Variable, value: Any) -> bool:
+    if variable.type == "Boolean":
+        return isinstance(value, bool)
+    if variable.type == "Integer":
+        return isinstance(value, numbers.Integral) and not isinstance(value, bool)
+    return _finite(value)
 
 
 def _validate(p: EstimatorParams) -> None:
     if p.filter not in FILTERS:
         raise ParameterError("filter", f"one of {FILTERS}", p.filter)
-    for name in (
-        "gyro_noise_density",
-        "gyro_bias_drift",
-        "acc_noise_std",
-        "mag_noise_std",
-        "g",
-        "std_att0",
-        "std_bias0",
-        "max_substep",
-    ):
-        _check_positive(p, name)
-    mx, my, mz = _check_vector(p, "mag_ref")
+    for name in ("mag_ref", "attitude0", "bias0"):
+        value = getattr(p, name)
+        if not (isinstance(value, tuple | list) and len(value) == 3):
+            raise ParameterError(name, "three finite numbers", value)
+    for variable in PARAMETERS:
+        value = fmu_value(p, variable)
+        if not (_typed(variable, value) and variable.accepts(value)):
+            raise ParameterError(variable.name, variable.valid_range(), value)
+    mx, my, mz = p.mag_ref
     norm = math.sqrt(mx * mx + my * my + mz * mz)
     if not p.mag_ref_from_data and not math.hypot(mx, my) > 1e-3 * norm:
         raise ParameterError(
             "mag_ref", "a field with a horizontal component (heading is unobservable)", p.mag_ref
         )
-    phi0, theta0, psi0 = _check_vector(p, "attitude0")
-    if not abs(theta0) <= math.pi / 2:
-        raise ParameterError("theta0", "in [-pi/2, pi/2] rad", theta0)
-    for name, value in (("phi0", phi0), ("psi0", psi0)):
-        if not abs(value) <= math.pi:
-            raise ParameterError(name, "in [-pi, pi] rad", value)
-    _check_vector(p, "bias0")
-    if not (_integer(p.ensemble_size) and 2 <= p.ensemble_size <= 100_000):
-        raise ParameterError("ensemble_size", "an integer in [2, 100000]", p.ensemble_size)
-    if not (_integer(p.seed) and 0 <= p.seed < 2**63):
-        raise ParameterError("seed", "an integer in [0, 2**63)", p.seed)
-    if not (_finite(p.ukf_alpha) and 0 < p.ukf_alpha <= 1):
-        raise ParameterError("ukf_alpha", "in (0, 1]", p.ukf_alpha)
-    if not (_finite(p.ukf_beta) and p.ukf_beta >= 0):
-        raise ParameterError("ukf_beta", "a finite number >= 0", p.ukf_beta)
-    if not (_finite(p.ukf_kappa) and p.ukf_kappa > -6):
-        raise ParameterError("ukf_kappa", "a finite number > -6 (n + kappa > 0)", p.ukf_kappa)
-    for name in (
-        "acc_gate", "acc_norm_tolerance", "acc_adapt_time", "mag_gate", "mag_norm_tolerance"
-    ):
-        value = getattr(p, name)
-        if not (_finite(value) and value >= 0):
-            raise ParameterError(name, "a finite number >= 0 (0 disables)", value)
-    if not (_finite(p.gate_timeout) and p.gate_timeout >= 0):
-        raise ParameterError("gate_timeout", "a finite number >= 0 s", p.gate_timeout)
-    if not (_finite(p.mag_dip_tolerance) and 0 <= p.mag_dip_tolerance <= math.pi / 2):
-        raise ParameterError("mag_dip_tolerance", "in [0, pi/2] rad (0 disables)",
-                             p.mag_dip_tolerance)
-    for name in ("mag_ref_from_data", "init_from_data", "mag_heading_only"):
-        if not isinstance(getattr(p, name), bool):
-            raise ParameterError(name, "True or False", getattr(p, name))

@@ -19,12 +19,11 @@ Scaled unscented transform (Wan & van der Merwe 2000), ``n = 6``:
 
 from __future__ import annotations
 
-from collections.abc import Callable
-
 import numpy as np
 
-from .base import GaussianFilter, Measurement, substeps, symmetrize
+from .base import GaussianFilter, substeps, symmetrize
 from .innovation import Innovation
+from .measurements import Measurement
 from .model import A, AttitudeModel, rotate_attitude
 from .rotations import so3_exp
 from .sigma import psd_sqrt
@@ -54,39 +53,33 @@ class CDUKF(GaussianFilter):
 
     def sigma_points(self) -> np.ndarray:
         """The ``2n + 1`` sigma points of the current estimate, one per row."""
-        L = self._scale * psd_sqrt(self.P)
-        return self.x + np.concatenate([np.zeros((1, N_STATE)), L.T, -L.T])
+        L = self._scale * psd_sqrt(self.state.P)
+        return self.state.x + np.concatenate([np.zeros((1, N_STATE)), L.T, -L.T])
 
     def _moments(self, X: np.ndarray, Z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Weighted mean of ``Z`` and cross covariance of ``X`` (about ``x``) with ``Z``."""
+        """Weighted mean of ``Z`` and cross covariance of ``X`` (about its mean) with ``Z``."""
         z_mean = self.Wm @ Z
         return z_mean, (X - self.Wm @ X).T @ (self.Wc[:, None] * (Z - z_mean))
 
-    def predict(self, u: np.ndarray, dt: float, rotation: np.ndarray | None = None) -> None:
+    def predict(self, u: np.ndarray, dt: float, rotation: np.ndarray | None = None,
+                rotation_variance: float = 0.0) -> None:
         count, step = substeps(dt, self.max_substep)
         E0 = np.eye(3) if rotation is None else so3_exp(rotation)
         for _ in range(count):
             X = self.sigma_points()
             X[:, :3] = rotate_attitude(X[:, :3], so3_exp(-(u - X[:, 3:]) * step) @ E0)
-            self.x, P = self._moments(X, X)
-            self.P = symmetrize(P) + self.model.discrete_noise(A(self.x[:3]), step)
+            x, P = self._moments(X, X)
+            self.state.x = x
+            self.state.P = symmetrize(P) + self.model.discrete_noise(
+                A(x[:3]), step, rotation_variance / count)
             self._canonicalize()
             E0 = np.eye(3)
 
-    def innovation(self, y: np.ndarray, rows: np.ndarray) -> Innovation:
-        return self._unscented(
-            lambda X: self.model.h(X)[:, rows], y[rows], rows, self.model.R_rows(rows)
-        )
-
-    def innovation_of(self, measurement: Measurement) -> Innovation:
-        return self._unscented(measurement.h, measurement.y, measurement.rows, measurement.R)
-
-    def _unscented(
-        self, h: Callable[[np.ndarray], np.ndarray], y: np.ndarray, rows: np.ndarray, R: np.ndarray
-    ) -> Innovation:
-        """Unscented prediction of the measurement ``h`` (stacked over sigma points)."""
+    def innovation(self, measurement: Measurement) -> Innovation:
+        """Unscented prediction of ``measurement`` (``h`` stacked over the sigma points)."""
         X = self.sigma_points()
-        Y = h(X)
+        Y = measurement.h(X)
         y_hat, Pxy = self._moments(X, Y)
         _, S = self._moments(Y, Y)
-        return Innovation(rows=rows, y=y, y_hat=y_hat, S=S + R, Pxy=Pxy, R=R)
+        return Innovation(y=measurement.y, y_hat=y_hat, S=S + measurement.R, Pxy=Pxy,
+                          R=measurement.R)

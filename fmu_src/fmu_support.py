@@ -80,6 +80,8 @@ class DocumentedSlave(Fmi2Slave):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
         self._units_used: set[str] = set()
+        self._bounds: dict[str, dict[str, str]] = {}
+        self._last_reference = -1
         # value reference -> attribute name, per type: the fast path of get_*/set_*.
         self._names: dict[type, dict[int, str]] = {Real: {}, Integer: {}, Boolean: {}}
 
@@ -114,6 +116,28 @@ class DocumentedSlave(Fmi2Slave):
         self.register_variable(variable)
         kind_of = Real if isinstance(variable, Real) else type(variable)
         self._names[kind_of][variable.value_reference] = name
+        self._last_reference = variable.value_reference
+
+    def declare(self, variables: Any) -> None:
+        """Register every variable of a table (``estimator.variables.VARIABLES``), in order.
+
+        Each row gives ``name``, ``vr``, ``type``, ``causality``, ``start``,
+        ``description``, ``unit`` and the range ``low``/``high`` (written as
+        ``min``/``max``). The value references pythonfmu assigns (registration
+        order) must be the table's: a mismatch raises ``ValueError``.
+        """
+        cast = {"Real": float, "Integer": int, "Boolean": bool}
+        for row in variables:
+            setattr(self, row.name, cast[row.type](row.start))
+            self.add(row.causality, row.name, row.description, row.unit)
+            if self._last_reference != row.vr:
+                raise ValueError(f"{row.name}: value reference {self._last_reference}, "
+                                 f"the table says {row.vr}")
+            bounds = {key: value for key, value in (("min", row.low), ("max", row.high))
+                      if value is not None}
+            if bounds:
+                self._bounds[row.name] = {key: repr(cast[row.type](value))
+                                          for key, value in bounds.items()}
 
     # pythonfmu's get_*/set_* look each variable up, type-check it and call a
     # lambda; these read and write the attributes directly (the per-step cost).
@@ -156,6 +180,9 @@ class DocumentedSlave(Fmi2Slave):
             if UNITS[name]:
                 SubElement(unit, "BaseUnit", UNITS[name])
         root.insert(list(root).index(root.find("CoSimulation")) + 1, units)
+        for node in root.find("ModelVariables"):
+            for key, value in self._bounds.get(node.get("name"), {}).items():
+                node[0].set(key, value)
         structure = root.find("ModelStructure")
         outputs = structure.find("Outputs")
         initial = SubElement(structure, "InitialUnknowns")

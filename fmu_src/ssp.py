@@ -14,11 +14,12 @@ import zipfile
 from pathlib import Path
 from xml.etree.ElementTree import Element, SubElement, tostring
 
+from estimator.variables import INPUTS as SENSORS
+
 from .fmu_support import UNITS
 
 SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
 SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
-SENSORS = [f"{sensor}_{axis}" for sensor in ("gyro", "acc", "mag") for axis in "xyz"]
 _FIXED_TIME = (2020, 1, 1, 0, 0, 0)
 
 

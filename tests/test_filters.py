@@ -42,31 +42,48 @@ def test_converges_from_20_deg_error_and_wrong_bias(filter_name):
 
 
 MC_RUNS, MC_DURATION, MC_SETTLE = 20, 15.0, 5.0
-# The CDEnKF's 100 members estimate P from samples; its NEES runs about 10-20%
-# above the chi-square band on this problem (docs: NEES of the ensemble filter).
-NEES_UPPER_FACTOR = {"ekf": 1.0, "ukf": 1.0, "enkf": 1.25}
 
 
-def monte_carlo_nees(filter_name, runs=MC_RUNS, **changes):
-    """Time average (after MC_SETTLE) of the NEES averaged over ``runs`` seeded runs."""
+def monte_carlo_nees(filter_name, runs=MC_RUNS, defaults=False, **changes):
+    """NEES averaged over ``runs`` seeded runs, at every step after MC_SETTLE.
+
+    The model of ``PROBLEM.md`` holds exactly in these data, so the filter is
+    tested without supervision unless ``defaults``.
+    """
     values = []
     for seed in range(runs):
         truth = generate(seed, duration=MC_DURATION)
         params = params_near(truth.state[0], np.random.default_rng(1000 + seed), filter_name,
                              **changes)
+        if not defaults:
+            params = params.supervision_disabled()
         result = run_batch(params, truth.time, truth.gyro, truth.acc, truth.mag,
                            keep_covariance=True)
         values.append(nees(state_error(result.x, truth.state), result.P))
-    mean_over_runs = np.mean(values, axis=0)
-    return mean_over_runs[truth.time > MC_SETTLE].mean()
+    return np.mean(values, axis=0)[truth.time > MC_SETTLE]
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("filter_name", FILTERS)
 def test_nees_lies_in_the_chi_square_band(filter_name):
+    """The run-averaged NEES of each step is chi-square(6 runs) / runs: 95 % band per step.
+
+    Steps are correlated, so the fraction inside scatters about 0.95; 0.85 fails
+    a filter whose NEES sits 30 % off for a third of the time.
+    """
     lo, hi = chi2_mean_bounds(6, MC_RUNS)
     value = monte_carlo_nees(filter_name)
-    assert lo < value < hi * NEES_UPPER_FACTOR[filter_name], (value, lo, hi)
+    inside = np.mean((value > lo) & (value < hi))
+    assert inside >= 0.85, (inside, value.mean(), lo, hi)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("filter_name", FILTERS)
+def test_defaults_are_not_overconfident_where_the_model_holds(filter_name):
+    """With the supervision on, the NEES may only fall (noise the data do not have), not rise."""
+    _, hi = chi2_mean_bounds(6, MC_RUNS)
+    value = monte_carlo_nees(filter_name, defaults=True)
+    assert np.mean(value < hi) >= 0.95, value.mean()
 
 
 @pytest.mark.slow
@@ -74,13 +91,13 @@ def test_nees_detects_an_overconfident_filter():
     """The same test fails when the filter believes its gyro is 10 times better than it is."""
     _, hi = chi2_mean_bounds(6, MC_RUNS)
     value = monte_carlo_nees("ekf", runs=5, gyro_noise_density=1e-5, acc_noise_std=0.005)
-    assert value > 3 * hi
+    assert value.mean() > 3 * hi
 
 
 def test_ekf_steady_state_covariance_solves_the_discrete_riccati_equation():
     alpha = np.array([0.1, -0.2, 0.7])
     params = EstimatorParams(filter="ekf", init_from_data=False, attitude0=tuple(alpha),
-                             std_att0=0.05, std_bias0=0.01)
+                             std_att0=0.05, std_bias0=0.01).supervision_disabled()
     est = Estimator(params)
     y = est.filter.model.h(np.concatenate([alpha, np.zeros(3)]))
     acc, mag = y[:3] * params.g, y[3:] * est.filter.model.m_norm
@@ -105,7 +122,8 @@ def test_all_filters_agree_at_hover():
     truth = generate(2, duration=20.0, rate=lambda t: np.zeros(np.shape(t) + (3,)))
     results = {}
     for name in FILTERS:
-        params = params_near(truth.state[0], np.random.default_rng(5), name, ensemble_size=400)
+        params = params_near(truth.state[0], np.random.default_rng(5), name,
+                             ensemble_size=400).supervision_disabled()
         results[name] = run_batch(params, truth.time, truth.gyro, truth.acc, truth.mag)
     ekf, ukf, enkf = results["ekf"], results["ukf"], results["enkf"]
     np.testing.assert_allclose(ukf.std[-1], ekf.std[-1], rtol=1e-3)
@@ -149,8 +167,10 @@ def test_state_round_trip_continues_bit_for_bit(filter_name):
 
 @pytest.mark.parametrize("filter_name", FILTERS)
 def test_heading_is_unobservable_without_the_magnetometer(filter_name):
+    """The model's property, so without supervision (rest detection would observe the bias)."""
     truth = generate(6, duration=20.0, rate=lambda t: np.zeros(np.shape(t) + (3,)))
-    result = run_batch(EstimatorParams(filter=filter_name), truth.time, truth.gyro, truth.acc,
+    params = EstimatorParams(filter=filter_name).supervision_disabled()
+    result = run_batch(params, truth.time, truth.gyro, truth.acc,
                        truth.mag, mag_valid=np.arange(len(truth.time)) < 100, keep_covariance=True)
     # Attitude covariance as rotation-error covariance in ground axes: D' B P_aa B' D.
     T = np.swapaxes(D(result.x[:, :3]), -1, -2) @ B(result.x[:, :3])
@@ -174,7 +194,8 @@ def test_alignment_from_first_samples_and_field_reference_from_data():
     assert out.status == 16
     np.testing.assert_allclose(out.x[:3], truth.euler[0], atol=1e-12)
     expected_ref = [0.0, np.hypot(20.0, 0.0), -45.0]  # the truth's field is already north-aligned
-    np.testing.assert_allclose(est.filter.model.mag_ref, expected_ref, atol=1e-12)
+    reference = est.magnetometer.state.reference
+    np.testing.assert_allclose(reference.n * reference.norm, expected_ref, atol=1e-12)
 
 
 @pytest.mark.parametrize(

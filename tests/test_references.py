@@ -23,6 +23,7 @@ import pytest
 from fmpy.util import read_csv, validate_result
 
 from estimator import FILTERS, EstimatorParams, run_batch
+from estimator.variables import FILTER_CODES
 
 REFERENCES = Path(__file__).parent / "references"
 sys.path.insert(0, str(REFERENCES))
@@ -39,7 +40,7 @@ def test_fmu_reproduces_its_reference(fmus, isolated, name):
     folder = REFERENCES / name
     options = _options(folder)
     result = isolated(fmu_checks.simulate_reference_input, fmus["AttitudeEstimator"], folder,
-                      FILTERS.index(name) + 1)
+                      FILTER_CODES[name])
     reference = read_csv(folder / "AttitudeEstimator_ref.csv")
     # fmpy's band check resamples the reference to 1000 points, which clips the
     # spikes of nis (sample-to-sample noise): it flags the reference against

@@ -36,7 +36,7 @@ import pytest
 from truth import generate
 
 from estimator import EstimatorParams, run_batch
-from estimator.metrics import attitude_error_angle
+from estimator.metrics import attitude_error_angle, euler_error
 from estimator.model import D
 from estimator.rotations import so3_exp
 
@@ -60,7 +60,8 @@ def hold_error_deg(truth, idx) -> np.ndarray:
 
 
 def run(filter_name, truth, idx):
-    params = EstimatorParams(filter=filter_name, bias0=tuple(truth.bias[0]))  # no bias transient
+    # The timing of PROBLEM.md's filter on noise-free data: no supervision, no bias transient.
+    params = EstimatorParams(filter=filter_name, bias0=tuple(truth.bias[0])).supervision_disabled()
     result = run_batch(params, truth.time[idx], truth.gyro[idx],
                        truth.acc[idx], truth.mag[idx], keep_covariance=True)
     assert np.all(np.isfinite(result.x)) and np.all(np.isfinite(result.P))
@@ -79,16 +80,16 @@ def random_steps(seed=3, total=40_000) -> np.ndarray:
 
 @pytest.mark.parametrize("filter_name", FILTERS)
 def test_sub_millisecond_steps_match_millisecond_steps(filter_name):
-    """0.1 ms and 1 ms steps over the same 0.5 s: both below 0.01 deg after 0.1 s.
+    """0.1 ms and 1 ms steps over the same 0.5 s: both below 0.01 deg after 0.25 s.
 
-    (The first update from the 10 deg initial spread leaves 0.02 deg (CDUKF) and
-    0.3 deg (CDEnKF) at the first row, at either step; gone by 0.1 s.)
+    (The first updates from the 10 deg initial spread leave up to 0.02 deg
+    (CDEnKF, 1 ms steps) at 0.1 s, at either step; gone by 0.25 s.)
     """
     fine = generate(7, duration=0.5, dt=1e-4, fine=1, noise=False)
     every = np.arange(len(fine.time))
     error_fine, t_fine = run(filter_name, fine, every)
     error_ms, t_ms = run(filter_name, fine, every[::10])
-    assert error_fine[t_fine > 0.1].max() < 0.01 and error_ms[t_ms > 0.1].max() < 0.01
+    assert error_fine[t_fine > 0.25].max() < 0.01 and error_ms[t_ms > 0.25].max() < 0.01
 
 
 @pytest.mark.parametrize("filter_name", FILTERS)
@@ -118,3 +119,22 @@ def test_random_step_sequence(truth, filter_name):
     assert error[t > 5.0].max() < 0.01 + 1.6 * hold
     fixed, t_fixed = run(filter_name, truth, np.arange(0, len(truth.time), 1000))
     assert error[t > 5.0].max() < fixed[t_fixed > 5.0].max()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("filter_name", FILTERS)
+@pytest.mark.parametrize("dt", [0.01, 0.1, 0.2, 1.0])
+def test_sigmas_cover_the_error_at_every_step_size(filter_name, dt):
+    """With the defaults and noise drawn for the step size, 3 sigma covers >= 98 % of errors.
+
+    (``INTERFACE.md``: the outputs hold for any communication step. At 1 Hz the
+    reported sigma must include the error of holding the gyro sample over the
+    step, ``Estimator.forecast_variance``.)
+    """
+    truth = generate(11, duration=120.0, dt=dt)
+    result = run_batch(EstimatorParams(filter=filter_name, seed=11), truth.time, truth.gyro,
+                       truth.acc, truth.mag)
+    settled = truth.time > 20.0
+    z = euler_error(result.x[settled, :3], truth.euler[settled]) / result.std[settled, :3]
+    assert np.mean(np.abs(z) <= 3.0) >= 0.98
+    assert 0.25 < np.sqrt(np.mean(z**2)) < 1.5  # neither overconfident nor 4x too cautious

@@ -1,0 +1,68 @@
+r"""The CDEnKF's seeded source of standard normal numbers, simple enough to write again in C.
+
+Counter-based: the ``k``-th uniform of seed ``s`` is SplitMix64's output for
+the counter value ``s + (k + 1) gamma`` (Steele, Lea & Flood, "Fast splittable
+pseudorandom number generators", OOPSLA 2014; the finaliser of
+``java.util.SplittableRandom``):
+
+.. math::
+
+    z = s + (k+1)\gamma,\quad z \mathrel{\hat=} z \gg 30,\ z \mathrel{*}= m_1,\quad
+    z \mathrel{\hat=} z \gg 27,\ z \mathrel{*}= m_2,\quad z \mathrel{\hat=} z \gg 31
+
+(all modulo ``2^64``), and ``u = (\lfloor z / 2^{11} \rfloor + 1/2)\, 2^{-53}`` lies
+in ``(0, 1)``. Normal number ``j`` is the Box-Muller transform of uniforms ``2j``
+and ``2j + 1``: ``sqrt(-2 ln u_{2j}) cos(2 pi u_{2j+1})``.
+
+The whole state is the number of normals drawn so far, so saving and restoring
+it is one integer, and any block of draws is one vectorised computation. The
+integer arithmetic is exact in C and numpy alike; ``log``, ``cos`` and ``sqrt``
+are IEEE functions, which numpy and C's libm may round differently in the last
+bit, so a C twin reproduces the draws to about 1e-16, not always bit for bit.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+GAMMA = np.uint64(0x9E3779B97F4A7C15)
+M1 = np.uint64(0xBF58476D1CE4E5B9)
+M2 = np.uint64(0x94D049BB133111EB)
+_TWO_PI = 2.0 * np.pi
+
+
+def splitmix64(seed: int, counters: np.ndarray) -> np.ndarray:
+    """SplitMix64 outputs (uint64) for the counter values ``counters`` (uint64) of ``seed``."""
+    with np.errstate(over="ignore"):
+        z = np.uint64(seed) + (counters + np.uint64(1)) * GAMMA
+        z = (z ^ (z >> np.uint64(30))) * M1
+        z = (z ^ (z >> np.uint64(27))) * M2
+    return z ^ (z >> np.uint64(31))
+
+
+def uniforms(seed: int, first: int, count: int) -> np.ndarray:
+    """Uniforms ``first .. first + count - 1`` of ``seed``, in the open interval (0, 1)."""
+    counters = np.arange(count, dtype=np.uint64) + np.uint64(first)
+    bits = splitmix64(seed, counters) >> np.uint64(11)
+    return (bits.astype(np.float64) + 0.5) * 2.0**-53
+
+
+class Normals:
+    """Standard normal numbers of one seed, drawn in order.
+
+    Parameters
+    ----------
+    seed : integer in ``[0, 2**63)``.
+    """
+
+    def __init__(self, seed: int) -> None:
+        self.seed = int(seed)
+        self.drawn = 0
+        """How many normals have been drawn (the whole state)."""
+
+    def draw(self, shape: tuple[int, ...]) -> np.ndarray:
+        """The next ``prod(shape)`` normals, in C order."""
+        count = int(np.prod(shape))
+        u = uniforms(self.seed, 2 * self.drawn, 2 * count)
+        self.drawn += count
+        return (np.sqrt(-2.0 * np.log(u[0::2])) * np.cos(_TWO_PI * u[1::2])).reshape(shape)

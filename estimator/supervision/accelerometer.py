@@ -1,0 +1,187 @@
+r"""Accelerometer supervision: the gravity measurement and how far to trust it.
+
+The model of ``PROBLEM.md`` takes the accelerometer for gravity alone. A moving
+body adds its acceleration, which the filter would read as tilt. Three things
+keep that out, each switched by its parameter:
+
+1. **Low-pass in the gyro-propagated frame** (``acc_lowpass_time``; the idea of
+   VQF, Laidig & Seel 2023). The samples are rotated into a frame that follows
+   the body by the bias-corrected gyro alone (``frame``: no measurement
+   corrections, so the filter's own updates never feed back into it), filtered
+   there by a critically damped second-order low-pass, and rotated back into
+   the current body axes. Gravity is constant in that frame; the acceleration
+   of a body that moves about a place averages out (its integral is a velocity
+   change). The filter's memory is shortened while the gyro bias is uncertain
+   (``_memory``), so that the frame's drift over it stays below the noise.
+2. **Acceleration-aware noise** (``acc_adapt_time``, ``acc_correlation_time``).
+   Two witnesses of the acceleration that neither the filter's own corrections
+   nor its tilt error can move: the fluctuation of the filtered specific force
+   in the gyro-propagated frame about its own slow mean (gravity is constant
+   there; the mean's window is ``MEAN_TIME``, shortened like the low-pass while
+   the gyro bias is uncertain, so that the frame's drift does not read as
+   acceleration), and the deviation of its norm from ``g`` (vertical
+   acceleration, seen at once). The larger, averaged over ``acc_adapt_time``,
+   is the acceleration variance ``sigma_a^2`` per axis. (Taking the force to
+   the estimated ground axes instead lets a filter converging from a large
+   error read its own corrections as acceleration and slow itself down: a
+   CDUKF from 20 deg needed minutes.) Acceleration is correlated over
+   ``acc_correlation_time`` = ``tau_a``, so one sample carries far less
+   information than white noise of the same size: a process of variance
+   ``sigma_a^2`` and correlation time ``tau_a`` has the low-frequency spectral
+   density of white noise of variance ``2 tau_a / dt sigma_a^2`` per sample of
+   period ``dt``, and that is what is added:
+
+   .. math:: R = \frac{\sigma_w^2 + (2\tau_a/dt)\,\sigma_a^2}{g^2} I_3
+
+3. **Tests** before use: the norm test (``acc_norm_tolerance``, off by default)
+   and the chi-square gate (``acc_gate``, ``gate.py``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..base import AttitudeFilter
+from ..measurements import Gravity
+from ..params import EstimatorParams
+from ..records import array_field
+from ..status import Status
+from .averaging import average_step, lowpass_step, white_equivalent
+from .gate import Decision, GateState, chi_square_gate
+
+MEAN_TIME = 10.0
+"""s; the longest window of the slow mean about which the force's fluctuation is taken."""
+
+
+@dataclass
+class AccelerometerState:
+    """What the accelerometer supervision remembers between samples."""
+
+    started: bool = False
+    frame: np.ndarray = field(default_factory=lambda: np.eye(3))
+    """Gyro-propagated frame: maps its own axes to current body axes."""
+    stages: np.ndarray = array_field(2, 3)
+    """Low-pass stages of the specific force in ``frame`` axes (m/s^2)."""
+    frame_mean: np.ndarray = array_field(3)
+    """Slow mean of the filtered specific force, ``frame`` axes (m/s^2)."""
+    variance: float = 0.0
+    """Acceleration variance per axis (m/s^2)^2."""
+    norm_variance: float = 0.0
+    """Average of the squared deviation of the force's norm from ``g`` (m/s^2)^2."""
+    gate: GateState = field(default_factory=GateState)
+
+
+class AccelerometerSupervisor:
+    """Builds the gravity measurement of each sample and gates it.
+
+    Parameters
+    ----------
+    params : estimator parameters (the ``acc_*`` ones and ``gate_timeout``).
+    """
+
+    def __init__(self, params: EstimatorParams) -> None:
+        self.params = params
+        self.state = AccelerometerState()
+
+    def measurement(self, acc: np.ndarray, dt: float, estimate: AttitudeFilter
+                    ) -> tuple[Gravity | None, Status]:
+        """The gravity measurement of the sample ``acc`` (m/s^2, body axes), or None.
+
+        ``dt`` is the step (s) the sample stands for; ``estimate`` the filter
+        before this sample's update.
+        """
+        p = self.params
+        if 0 < p.acc_norm_tolerance < abs(float(np.linalg.norm(acc)) - p.g):
+            return None, Status.ACC_REJECTED | Status.ACC_NORM
+        first = not self.state.started
+        force = self._filtered(acc, dt, estimate.covariance)
+        variance = p.acc_noise_std**2
+        if p.acc_adapt_time > 0:
+            variance += self._acceleration_variance(force, dt, estimate, first) * \
+                white_equivalent(p.acc_correlation_time, dt)
+        return Gravity(y=force / p.g, R=(variance / p.g**2) * np.eye(3)), Status(0)
+
+    def _filtered(self, acc: np.ndarray, dt: float, P: np.ndarray) -> np.ndarray:
+        """The specific force low-passed in the gyro-propagated frame, in body axes."""
+        s, tau = self.state, self.params.acc_lowpass_time
+        in_frame = s.frame.T @ acc
+        if not s.started:
+            s.stages[:] = in_frame
+            s.started = True
+        if tau <= 0:
+            return acc
+        return s.frame @ lowpass_step(s.stages, in_frame, self._memory(tau, dt, P), dt)
+
+    def _memory(self, tau: float, dt: float, P: np.ndarray) -> float:
+        r"""A memory in the gyro-propagated frame (s): ``tau``, shorter while the bias is uncertain.
+
+        The frame drifts at the bias error, so over a memory ``T`` the filtered
+        direction lags by about ``sigma_b T`` (``sigma_b``: the largest bias
+        one-sigma, rad/s), while the accelerometer's white noise averages down to
+        ``(sigma_w / g) sqrt(dt / T)``. The memory is the longest ``T`` for which
+        the lag stays below that noise: ``T = ((sigma_w / g) sqrt(dt) / sigma_b)^(2/3)``.
+        """
+        p = self.params
+        bias_std = math.sqrt(max(P[3, 3], P[4, 4], P[5, 5]))
+        if bias_std <= 0:
+            return tau
+        return min(tau, (p.acc_noise_std / p.g * math.sqrt(dt) / bias_std) ** (2.0 / 3.0))
+
+    def _acceleration_variance(self, force: np.ndarray, dt: float, estimate: AttitudeFilter,
+                               first: bool) -> float:
+        """Update the witnesses' average; return the acceleration variance per axis (m/s^2)^2.
+
+        ``force`` is the filtered specific force (m/s^2, body axes); see the
+        module docstring for the two witnesses.
+        """
+        s, p = self.state, self.params
+        in_frame = s.frame.T @ force
+        if first:
+            s.frame_mean[:] = in_frame
+        window = self._memory(MEAN_TIME, dt, estimate.covariance)
+        s.frame_mean += (1.0 - math.exp(-dt / window)) * (in_frame - s.frame_mean)
+        deviation = in_frame - s.frame_mean
+        fluctuation = float(deviation @ deviation) / 3.0
+        norm_deviation = (float(np.linalg.norm(force)) - p.g) ** 2
+        s.variance = average_step(s.variance, max(fluctuation, norm_deviation),
+                                  p.acc_adapt_time, dt)
+        s.norm_variance = average_step(s.norm_variance, norm_deviation, p.acc_adapt_time, dt)
+        return s.variance
+
+    def disagrees(self, acc: np.ndarray, estimate: AttitudeFilter) -> bool:
+        """Whether the raw sample's direction is off the estimate by more than ``acc_gate``.
+
+        The lost-track test (``recovery.py``) needs the raw sample: the low-passed
+        one follows a wrong attitude for a while after a gyro glitch, because the
+        gyro-propagated frame took the same wrong rotation. For the same reason
+        the fluctuation witness is no measure here (a glitch makes it large and
+        the test blind): the NIS uses ``sigma_w^2`` plus the norm witness alone.
+        """
+        p = self.params
+        if p.acc_gate <= 0:
+            return False
+        variance = p.acc_noise_std**2 + self.state.norm_variance
+        measurement = Gravity(y=np.asarray(acc, dtype=float) / float(np.linalg.norm(acc)),
+                              R=variance / p.g**2 * np.eye(3))
+        y_hat, H = measurement.h_and_H(estimate.mean)
+        S = H @ estimate.covariance @ H.T + measurement.R
+        nu = measurement.y - y_hat
+        return float(nu @ np.linalg.solve(S, nu)) > p.acc_gate
+
+    def gate(self, nis: float, dt: float) -> Decision:
+        """The chi-square gate on the accelerometer's NIS."""
+        p = self.params
+        return chi_square_gate(self.state.gate, nis, p.acc_gate, p.gate_timeout, dt,
+                               Status.ACC_GATED)
+
+    def restart(self) -> None:
+        """Forget the filtered history (after a re-alignment: it described a wrong attitude)."""
+        self.state = AccelerometerState(gate=self.state.gate)
+
+    def advance(self, rotation: np.ndarray) -> None:
+        """Carry the gyro-propagated frame along the body rotation of the step (``D -> E D``)."""
+        self.state.frame = rotation @ self.state.frame
+
