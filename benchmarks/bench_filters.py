@@ -1,13 +1,22 @@
 """Microseconds per filter step: our filters against filterpy on the same model, same run.
 
-Baselines (named, from filterpy 1.4): ``filterpy.kalman.ExtendedKalmanFilter``
+Baselines (named, from filterpy): ``filterpy.kalman.ExtendedKalmanFilter``
 and ``filterpy.kalman.UnscentedKalmanFilter`` with Merwe sigma points, given
-this project's model: the exact held-gyro propagation
-(``estimator.model.held_rate_transition``), its discrete process noise, ``h``,
-``H`` and ``R``. They do what the CDEKF and CDUKF do in a generic discrete
-form (no Joseph form, no Euler-branch handling, no hold correction), so the
-comparison shows what our step costs relative to a well-known implementation.
-Our filters run through ``estimator.Estimator.step`` (the FMU's code path).
+this project's model: the exact held-gyro propagation, its discrete process
+noise, ``h``, ``H`` and ``R``. The EKF propagates with
+``estimator.model.held_rate_transition`` (mean and transition matrix, once per
+step); the UKF's ``fx`` moves one sigma point's mean only (the same rotation,
+no Jacobian), as our CDUKF does. They do what the CDEKF and CDUKF do in a
+generic discrete form (no Joseph form, no gates, no Euler-branch handling, no
+gyro interpolation), so the comparison shows what our step costs relative to
+a well-known implementation. Our filters run through
+``estimator.Estimator.step`` (the FMU's code path).
+
+Two variants of ours say where the accuracy difference comes from: "gates
+off" (``EstimatorParams.gating_disabled()``) and "no interpolation" (the
+previous step's rotation is not corrected from the held gyro sample to the
+linearly interpolated one, i.e. a plain zero-order hold, as the baselines);
+"neither" has both off.
 
 Samples: the tests' truth generator, 10 s at 100 Hz. Run from the repository
 root: ``python benchmarks/bench_filters.py``; best of ``--repeat`` runs.
@@ -29,7 +38,8 @@ from truth import generate  # noqa: E402
 
 from estimator import Estimator, EstimatorParams  # noqa: E402
 from estimator.metrics import attitude_error_angle  # noqa: E402
-from estimator.model import AttitudeModel, held_rate_transition  # noqa: E402
+from estimator.model import A, AttitudeModel, held_rate_transition, rotate_attitude  # noqa: E402
+from estimator.rotations import so3_exp  # noqa: E402
 
 DT = 0.01
 
@@ -41,10 +51,17 @@ def _model() -> AttitudeModel:
                          mag_noise_std=p.mag_noise_std, g=p.g, mag_ref=p.mag_ref)
 
 
-def ours(name: str, u: np.ndarray) -> tuple[float, np.ndarray]:
-    estimator = Estimator(EstimatorParams(filter=name, init_from_data=False,
-                                          attitude0=(0.1, -0.05, 0.3),
-                                          bias0=(0.0, 0.0, 0.0)))
+def ours(
+    name: str, u: np.ndarray, *, gates: bool = True, interpolate: bool = True
+) -> tuple[float, np.ndarray]:
+    params = EstimatorParams(filter=name, init_from_data=False, attitude0=(0.1, -0.05, 0.3),
+                             bias0=(0.0, 0.0, 0.0))
+    estimator = Estimator(params if gates else params.gating_disabled())
+    if not interpolate:
+        # Zero-order hold: drop the correction of the previous step's rotation
+        # (the ``rotation`` argument of ``predict``, see ``estimator/online.py``).
+        predict = estimator.filter.predict
+        estimator.filter.predict = lambda u, dt, rotation=None: predict(u, dt, None)
     estimator.initialize(u[0, 3:6], u[0, 6:9])
     x = np.empty((len(u), 6))
     start = time.perf_counter()
@@ -81,11 +98,17 @@ def filterpy_ekf(u: np.ndarray) -> tuple[float, np.ndarray]:
     return (time.perf_counter() - start) / len(u), x
 
 
+def _held_rate_mean(x: np.ndarray, dt: float, gyro: np.ndarray) -> np.ndarray:
+    """One sigma point moved over ``dt`` with ``gyro`` held: the mean of ``held_rate_transition``
+    without its transition matrix (filterpy's ``fx`` is called once per sigma point)."""
+    return np.concatenate([rotate_attitude(x[:3], so3_exp(-(gyro - x[3:]) * dt)), x[3:]])
+
+
 def filterpy_ukf(u: np.ndarray) -> tuple[float, np.ndarray]:
     model = _model()
     points = MerweScaledSigmaPoints(6, alpha=1.0, beta=2.0, kappa=0.0)
     ukf = UnscentedKalmanFilter(dim_x=6, dim_z=6, dt=DT, points=points, hx=model.h,
-                                fx=lambda s, dt, gyro: held_rate_transition(s, gyro, dt)[0])
+                                fx=_held_rate_mean)
     ukf.x = np.array([0.1, -0.05, 0.3, 0, 0, 0])
     ukf.P = np.diag([np.radians(10) ** 2] * 3 + [0.05**2] * 3)
     ukf.R = model.R
@@ -93,7 +116,8 @@ def filterpy_ukf(u: np.ndarray) -> tuple[float, np.ndarray]:
     start = time.perf_counter()
     for k, row in enumerate(u):
         ukf.update(model.measurement(row[3:6], row[6:9]))
-        ukf.Q = model.discrete_noise(held_rate_transition(ukf.x, row[:3], DT)[2], DT)
+        # Q with A at the propagated mean, as the CDUKF does (one mean, no Jacobian).
+        ukf.Q = model.discrete_noise(A(_held_rate_mean(ukf.x, DT, row[:3])[:3]), DT)
         ukf.predict(gyro=row[:3])
         x[k] = ukf.x
     return (time.perf_counter() - start) / len(u), x
@@ -109,20 +133,24 @@ def main() -> None:
     truth_next = truth.euler[1:]
     runs = {
         "CDEKF (ours)": lambda: ours("ekf", u),
+        "CDEKF (ours, gates off)": lambda: ours("ekf", u, gates=False),
+        "CDEKF (ours, no interpolation)": lambda: ours("ekf", u, interpolate=False),
+        "CDEKF (ours, neither)": lambda: ours("ekf", u, gates=False, interpolate=False),
         "filterpy EKF": lambda: filterpy_ekf(u),
         "CDUKF (ours)": lambda: ours("ukf", u),
+        "CDUKF (ours, no interpolation)": lambda: ours("ukf", u, interpolate=False),
         "filterpy UKF": lambda: filterpy_ukf(u),
         "CDEnKF (ours, 100 members)": lambda: ours("enkf", u),
     }
     print(f"{len(u)} steps per run, best of {args.repeat}; RMSE after 2 s")
-    print(f"{'filter':>27}  {'us/step':>8}  {'att RMSE deg':>12}")
+    print(f"{'filter':>31}  {'us/step':>8}  {'att RMSE deg':>12}")
     settled = truth.time[1:] >= 2.0
     for name, run in runs.items():
         results = [run() for _ in range(args.repeat)]
         per_step = min(r[0] for r in results)
         x = results[0][1][:-1]  # row k is the estimate at time k + 1
         error = np.degrees(attitude_error_angle(x[settled], truth_next[settled]))
-        print(f"{name:>27}  {per_step * 1e6:8.1f}  {np.sqrt(np.mean(error**2)):12.3f}")
+        print(f"{name:>31}  {per_step * 1e6:8.1f}  {np.sqrt(np.mean(error**2)):12.3f}")
 
 
 if __name__ == "__main__":
