@@ -5,8 +5,12 @@
  * pythonfmu's binary leaves the Python C API symbols undefined, so a host
  * that is not Python must load libpython with RTLD_GLOBAL first (or the
  * process must be started with LD_PRELOAD=libpython3.11.so).
- * The estimator gets a level, north-facing vehicle with a constant yaw rate;
- * after the steps the program prints "psi=<value> status=<value>".
+ * The estimator gets a level, north-facing vehicle with a constant yaw rate.
+ * The value references come from the environment: FMU_INPUTS (gyro_x .. mag_z,
+ * 9 of them), FMU_REALS (the Real outputs to print, at most 32) and
+ * FMU_STATUS. After initialization and after every doStep the program prints
+ * one line: the Real outputs with %.17g (they read back to the same double),
+ * then status; line k is the output at time k * h.
  *
  * The program ends with _exit(): pythonfmu 0.7.0's library destructor
  * (finalizePythonInterpreter) reads an object that the C++ exit handlers have
@@ -68,6 +72,24 @@ static void *symbol(void *lib, const char *name) {
         }                                                         \
     } while (0)
 
+typedef fmi2Status (*get_real_t)(fmi2Component, const fmi2ValueReference *, size_t, fmi2Real *);
+typedef fmi2Status (*get_integer_t)(fmi2Component, const fmi2ValueReference *, size_t,
+                                    fmi2Integer *);
+
+/* One line: the Real outputs (%.17g: every double reads back exactly), then the status. */
+static fmi2Status print_outputs(fmi2Component c, get_real_t get_real, get_integer_t get_integer,
+                                const fmi2ValueReference *out, size_t n_out,
+                                fmi2ValueReference status_vr) {
+    fmi2Real values[32];
+    fmi2Integer status;
+    fmi2Status s = get_real(c, out, n_out, values);
+    if (s == 0) s = get_integer(c, &status_vr, 1, &status);
+    if (s != 0) return s;
+    for (size_t i = 0; i < n_out; ++i) printf("%.17g ", values[i]);
+    printf("%d\n", status);
+    return 0;
+}
+
 int main(int argc, char **argv) {
     if (argc != 5) {
         fprintf(stderr, "usage: host libpython fmu_dir model steps\n");
@@ -94,10 +116,8 @@ int main(int argc, char **argv) {
     fmi2Status (*exit_)(fmi2Component) = symbol(lib, "fmi2ExitInitializationMode");
     fmi2Status (*set_real)(fmi2Component, const fmi2ValueReference *, size_t, const fmi2Real *) =
         symbol(lib, "fmi2SetReal");
-    fmi2Status (*get_real)(fmi2Component, const fmi2ValueReference *, size_t, fmi2Real *) =
-        symbol(lib, "fmi2GetReal");
-    fmi2Status (*get_integer)(fmi2Component, const fmi2ValueReference *, size_t, fmi2Integer *) =
-        symbol(lib, "fmi2GetInteger");
+    get_real_t get_real = symbol(lib, "fmi2GetReal");
+    get_integer_t get_integer = symbol(lib, "fmi2GetInteger");
     fmi2Status (*do_step)(fmi2Component, fmi2Real, fmi2Real, fmi2Boolean) =
         symbol(lib, "fmi2DoStep");
     fmi2Status (*terminate)(fmi2Component) = symbol(lib, "fmi2Terminate");
@@ -109,12 +129,15 @@ int main(int argc, char **argv) {
         fprintf(stderr, "fmi2Instantiate failed\n");
         return 4;
     }
-    /* Value references come from the environment: "gyro_x..mag_z psi status" in order. */
-    fmi2ValueReference in[9], psi_vr, status_vr;
-    char *refs = getenv("FMU_REFS");
+    fmi2ValueReference in[9], out[32], status_vr;
+    char *refs = getenv("FMU_INPUTS"), *end;
     for (int i = 0; i < 9; ++i) in[i] = (fmi2ValueReference)strtoul(refs, &refs, 10);
-    psi_vr = (fmi2ValueReference)strtoul(refs, &refs, 10);
-    status_vr = (fmi2ValueReference)strtoul(refs, &refs, 10);
+    size_t n_out = 0;
+    refs = getenv("FMU_REALS");
+    for (unsigned long r = strtoul(refs, &end, 10); end != refs && n_out < 32;
+         refs = end, r = strtoul(refs, &end, 10))
+        out[n_out++] = (fmi2ValueReference)r;
+    status_vr = (fmi2ValueReference)strtoul(getenv("FMU_STATUS"), NULL, 10);
 
     const fmi2Real h = 0.01, rate = 0.1;
     fmi2Real u[9] = {0, 0, rate, 0, 0, 9.81, 0, 20, -45};
@@ -122,6 +145,7 @@ int main(int argc, char **argv) {
     CHECK(enter(c));
     CHECK(set_real(c, in, 9, u));
     CHECK(exit_(c));
+    CHECK(print_outputs(c, get_real, get_integer, out, n_out, status_vr));
     int steps = atoi(argv[4]);
     for (int k = 0; k < steps; ++k) {
         double psi = rate * k * h; /* body axes of a level vehicle yawed by psi */
@@ -129,12 +153,8 @@ int main(int argc, char **argv) {
         u[7] = 20 * cos(psi);
         CHECK(set_real(c, in, 9, u));
         CHECK(do_step(c, k * h, h, 1));
+        CHECK(print_outputs(c, get_real, get_integer, out, n_out, status_vr));
     }
-    fmi2Real psi;
-    fmi2Integer status;
-    CHECK(get_real(c, &psi_vr, 1, &psi));
-    CHECK(get_integer(c, &status_vr, 1, &status));
-    printf("psi=%.9f status=%d\n", psi, status);
     CHECK(terminate(c));
     free_instance(c);
     fflush(stdout);
