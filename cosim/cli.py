@@ -1,8 +1,10 @@
 """``attitude-fmu``: co-simulate, replay recordings, run Monte Carlo campaigns, build and validate.
 
 Every command prints what it measured and writes its files under ``--out``
-(default ``results/``). Errors in the input end the command with a one-line
-message on stderr and exit status 2.
+(default ``results/``). Bad input (``cosim.errors.InputError``: a malformed
+file, a parameter out of range, options that do not fit) ends the command
+with a one-line message on stderr and exit status 2; any other exception is
+a bug and ends it with its traceback.
 """
 
 from __future__ import annotations
@@ -16,8 +18,10 @@ from typing import TYPE_CHECKING, Any
 from estimator import FILTERS
 from plant import SCENARIOS
 
-from .fmu import FmuError, exit_process
-from .recorded import Recording, RecordingError
+from .errors import InputError
+from .fmu import exit_process
+from .parameters import check_estimator, check_plant
+from .recorded import Recording
 
 if TYPE_CHECKING:
     from .master import Estimate
@@ -176,19 +180,43 @@ def make_parser() -> argparse.ArgumentParser:
 def _fmus(folder: Path | None) -> tuple[Path, Path]:
     from .master import DIST, ensure_fmus
 
+    if folder is not None and folder.exists() and not folder.is_dir():
+        raise InputError(f"--fmu-dir {folder}: not a folder")
     return ensure_fmus(folder or DIST)
 
 
+def _config(**options: Any):
+    """A ``CosimConfig``; its own checks (plain ``ValueError``) are bad options here."""
+    from .master import CosimConfig
+
+    try:
+        return CosimConfig(**options)
+    except ValueError as error:
+        raise InputError(str(error)) from None
+
+
+def _out_dir(folder: Path) -> Path:
+    """``--out``, created if needed."""
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise InputError(f"--out {folder}: cannot create the folder ({error.strerror})") from None
+    return folder
+
+
 def _run(args: argparse.Namespace) -> None:
-    from .master import CosimConfig, cosimulate
+    from .master import cosimulate
     from .results import format_table, summarize, write_csv, write_summaries
 
     duration = args.duration or SCENARIOS[args.scenario].duration
-    config = CosimConfig(scenario=args.scenario, filters=_filters(args.filter),
-                         duration=duration, step=args.step, seed=args.seed,
-                         noise=not args.ideal_sensors, plant_parameters=dict(args.plant_set),
-                         estimator_parameters=dict(args.estimator_set))
+    _out_dir(args.out)
     estimator_fmu, plant_fmu = _fmus(args.fmu_dir)
+    config = _config(scenario=args.scenario, filters=_filters(args.filter),
+                     duration=duration, step=args.step, seed=args.seed,
+                     noise=not args.ideal_sensors,
+                     plant_parameters=check_plant(plant_fmu, dict(args.plant_set)),
+                     estimator_parameters=check_estimator(estimator_fmu,
+                                                          dict(args.estimator_set)))
     run = cosimulate(config, estimator_fmu, plant_fmu, _progress("co-simulation",
                                                                  config.steps + 1))
     summaries = summarize(run)
@@ -197,7 +225,6 @@ def _run(args: argparse.Namespace) -> None:
           f"{args.step:g} s, seed {args.seed}: {steps} steps in {run.wall_time:.2f} s "
           f"(real-time factor {duration / run.wall_time:.0f})")
     print(format_table(summaries))
-    args.out.mkdir(parents=True, exist_ok=True)
     write_csv(run, args.out / "cosim.csv")
     write_summaries(summaries, args.out / "summary.csv")
     written = [args.out / "cosim.csv", args.out / "summary.csv"]
@@ -215,6 +242,7 @@ def _replay(args: argparse.Namespace) -> None:
     from .recorded import TRUTH, gaps, read, replay, write_replay_csv
 
     recording = read(args.file, mag_instance=args.mag_instance)
+    _out_dir(args.out)
     for note in recording.notes:
         print(f"{recording.name}: {note}")
     if args.start or args.stop:
@@ -228,8 +256,9 @@ def _replay(args: argparse.Namespace) -> None:
         print(f"noise from the first {args.noise_from_data:g} s: "
               + ", ".join(f"{k}={v:.3g}" for k, v in found.items()))
         parameters.update(found)
-    parameters.update(dict(args.estimator_set))
     estimator_fmu, _ = _fmus(args.fmu_dir)
+    parameters.update(check_estimator(estimator_fmu, dict(args.estimator_set)))
+    parameters = check_estimator(estimator_fmu, parameters, "parameters")
     duration = recording.time[-1] - recording.time[0]
     print(f"{recording.name}: {len(recording.time)} samples, {duration:.1f} s")
     count, longest, at = gaps(recording.time, args.max_gap)
@@ -246,7 +275,6 @@ def _replay(args: argparse.Namespace) -> None:
               f"the first {args.warmup} s, heading offset (declination) removed:")
     for name, estimate in estimates.items():
         print(_replay_line(name, estimate, recording, args.warmup))
-    args.out.mkdir(parents=True, exist_ok=True)
     csv_path = args.out / f"replay_{Path(recording.name).stem}.csv"
     write_replay_csv(recording, estimates, csv_path)
     written = [csv_path]
@@ -289,22 +317,22 @@ def _replay_line(name: str, estimate: Estimate, recording: Recording, warmup: fl
 
 
 def _montecarlo(args: argparse.Namespace) -> None:
-    from .master import CosimConfig
     from .montecarlo import campaign, format_campaign, save_campaign, summarize_campaign
 
     if args.runs < 1:
-        raise ValueError(f"--runs must be >= 1, got {args.runs}")
-    config = CosimConfig(scenario=args.scenario, filters=_filters(args.filter),
-                         duration=args.duration, seed=args.seed,
-                         estimator_parameters=dict(args.estimator_set))
+        raise InputError(f"--runs must be >= 1, got {args.runs}")
+    _out_dir(args.out)
     estimator_fmu, plant_fmu = _fmus(args.fmu_dir)
+    config = _config(scenario=args.scenario, filters=_filters(args.filter),
+                     duration=args.duration, seed=args.seed,
+                     estimator_parameters=check_estimator(estimator_fmu,
+                                                          dict(args.estimator_set)))
     results = campaign(config, args.runs, estimator_fmu, plant_fmu, workers=args.workers,
                        scheduler=args.scheduler, progress=_progress("runs", args.runs))
     summaries = summarize_campaign(results)
     print(f"Scenario {args.scenario}, {args.runs} runs of {args.duration:g} s "
           f"(seeds {args.seed}..{args.seed + args.runs - 1})")
     print(format_campaign(summaries))
-    args.out.mkdir(parents=True, exist_ok=True)
     path = args.out / f"montecarlo_scenario{args.scenario}.json"
     save_campaign(results, summaries, path)
     print(f"wrote {path}")
@@ -344,9 +372,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = make_parser().parse_args(argv)
     try:
         return COMMANDS[args.command](args) or 0
-    except (ValueError, KeyError, OSError, FmuError, RecordingError, RuntimeError) as error:
-        message = str(error).splitlines()[0] if str(error) else type(error).__name__
-        print(f"attitude-fmu {args.command}: error: {message}", file=sys.stderr)
+    except InputError as error:  # anything else is a bug: its traceback shows
+        print(f"attitude-fmu {args.command}: error: {error}", file=sys.stderr)
         return 2
 
 

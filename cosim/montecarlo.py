@@ -28,6 +28,7 @@ import numpy as np
 
 from estimator.metrics import chi2_mean_bounds, state_error
 
+from .errors import InputError
 from .master import CosimConfig, cosimulate
 from .results import diagonal_nees, scored, summarize
 
@@ -116,8 +117,8 @@ def _on_dask(configs, blobs, scheduler, progress) -> list[dict[str, Any]]:
     try:
         from dask.distributed import Client, as_completed
     except ImportError:
-        raise RuntimeError("a Dask scheduler needs dask.distributed: "
-                           "pip install 'drone-attitude-fmu[dask]'") from None
+        raise InputError("a Dask scheduler needs dask.distributed: "
+                         "pip install 'drone-attitude-fmu[dask]'") from None
     client = scheduler if isinstance(scheduler, Client) else Client(scheduler)
     try:
         shared = client.scatter(blobs, broadcast=True)

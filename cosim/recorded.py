@@ -37,6 +37,7 @@ from scipy.spatial.transform import Rotation
 from estimator.model import D
 from estimator.rotations import euler_from_dcm
 
+from .errors import InputError
 from .fmu import Slave
 from .master import ESTIMATE, SENSORS, Estimate
 from .results import write_columns
@@ -49,7 +50,7 @@ TRUTH = "truth"
 AUTOPILOT = "autopilot estimate"
 
 
-class RecordingError(ValueError):
+class RecordingError(InputError):
     """A recording file cannot be read; the message says where and why."""
 
 
@@ -160,23 +161,30 @@ def _number(text: str, where: str) -> float:
 
 def read_csv(path: Path) -> Recording:
     """A recording in the CSV format of this module's docstring."""
-    with open(path, newline="") as stream:
-        lines = [(i + 1, line) for i, line in enumerate(stream) if not line.startswith("#")]
+    try:
+        with open(path, newline="") as stream:
+            lines = [(i + 1, line) for i, line in enumerate(stream) if not line.startswith("#")]
+    except UnicodeDecodeError as error:
+        raise RecordingError(f"{path}: not a text file ({error.reason} at byte "
+                             f"{error.start})") from None
     if not lines:
         raise RecordingError(f"{path}: empty file")
-    header = [name.strip() for name in next(csv.reader([lines[0][1]]))]
-    missing = [name for name in ("time", *SENSORS) if name not in header]
-    if missing:
-        raise RecordingError(f"{path}: missing column(s) {', '.join(missing)}")
-    rows = []
-    for number, row in zip((n for n, _ in lines[1:]), csv.reader(text for _, text in lines[1:]),
-                           strict=True):
-        if not row:
-            continue
-        if len(row) != len(header):
-            raise RecordingError(f"{path}, line {number}: {len(row)} values for "
-                                 f"{len(header)} columns")
-        rows.append([_number(value, f"{path}, line {number}") for value in row])
+    try:
+        header = [name.strip() for name in next(csv.reader([lines[0][1]]))]
+        missing = [name for name in ("time", *SENSORS) if name not in header]
+        if missing:
+            raise RecordingError(f"{path}: missing column(s) {', '.join(missing)}")
+        rows = []
+        for number, row in zip((n for n, _ in lines[1:]),
+                               csv.reader(text for _, text in lines[1:]), strict=True):
+            if not row:
+                continue
+            if len(row) != len(header):
+                raise RecordingError(f"{path}, line {number}: {len(row)} values for "
+                                     f"{len(header)} columns")
+            rows.append([_number(value, f"{path}, line {number}") for value in row])
+    except csv.Error as error:
+        raise RecordingError(f"{path}: not a CSV file ({error})") from None
     if len(rows) < 2:
         raise RecordingError(f"{path}: fewer than 2 samples")
     table = dict(zip(header, np.array(rows).T, strict=True))

@@ -18,6 +18,9 @@ import numpy as np
 import pytest
 from truth import generate
 
+from cosim import cli as cli_module
+from cosim.errors import InputError
+from cosim.fmu import FmuError
 from cosim.recorded import read
 
 BROAD = Path(__file__).resolve().parents[2] / "shared" / "data" / "broad"
@@ -152,11 +155,14 @@ def test_replay_of_a_broad_slice_prints_its_metrics(fmu_dir, tmp_path, trial):
     (("run", "--plant-set", "mag_noise_std=-1", "--duration", "1"), "mag_noise_std: expected"),
     (("replay", "/no/such/file.csv"), "no such file"),
     (("montecarlo", "--runs", "0"), "runs must be >= 1"),
+    (("run", "--set", "ensemble_size=2.5", "--duration", "1"), "expected an integer"),
+    (("run", "--set", "filter=2", "--duration", "1"), "set it with --filter"),
+    (("run", "--step", "2", "--duration", "1"), "step must be in (0, duration]"),
+    (("replay", "/no/such/file.csv", "--set", "acc_noise_std=-1"), "no such file"),
 ])
-def test_bad_input_exits_nonzero_with_a_message_and_no_traceback(fmu_dir, tmp_path, args,
-                                                                 says):
+def test_bad_input_exits_2_with_a_message_and_no_traceback(fmu_dir, tmp_path, args, says):
     result = cli(*args, "--out", tmp_path, "--fmu-dir", fmu_dir)
-    assert result.returncode != 0
+    assert result.returncode == 2
     assert "Traceback" not in result.stderr
     assert says in result.stderr.strip().splitlines()[-1], result.stderr
 
@@ -167,14 +173,58 @@ def test_bad_input_exits_nonzero_with_a_message_and_no_traceback(fmu_dir, tmp_pa
      "0.01,0,0,zero,0,0,9.8,0,20,-45\n", "line 3: 'zero' is not a number"),
     ("time,gyro_x,gyro_y,gyro_z,acc_x,acc_y,acc_z,mag_x,mag_y,mag_z\n0,0,0,0,0,0,9.8,0,20,-45\n"
      "0,0,0,0,0,0,9.8,0,20,-45\n", "strictly increasing"),
+    (b"time,gyro_x\n\xff\xfe\x00\x01\n", "not a text file"),
 ])
-def test_malformed_csv_is_refused_with_a_message(fmu_dir, tmp_path, content, says):
+def test_malformed_csv_is_refused_with_one_line_and_exit_2(fmu_dir, tmp_path, content, says):
     path = tmp_path / "bad.csv"
-    path.write_text(content)
+    path.write_bytes(content if isinstance(content, bytes) else content.encode())
     result = cli("replay", path, "--out", tmp_path, "--fmu-dir", fmu_dir)
     assert result.returncode == 2
-    assert "Traceback" not in result.stderr
-    assert says in result.stderr, result.stderr
+    assert result.stderr.count("\n") == 1, result.stderr  # one line, nothing else
+    assert result.stderr.startswith("attitude-fmu replay: error: ") and says in result.stderr
+
+
+@pytest.mark.parametrize("error", [
+    ZeroDivisionError("a bug"),
+    KeyError("a bug"),
+    FmuError("AttitudeEstimator.fmu: doStep failed: a bug"),
+    ValueError("a bug"),  # InputError is a ValueError, but not every ValueError is bad input
+])
+def test_an_internal_error_is_not_swallowed(monkeypatch, error):
+    def broken(args):
+        raise error
+
+    monkeypatch.setitem(cli_module.COMMANDS, "build", broken)
+    with pytest.raises(type(error)) as raised:
+        cli_module.main(["build"])
+    assert raised.value is error
+
+
+def test_an_input_error_becomes_one_line_and_exit_2(monkeypatch, capsys):
+    def bad(args):
+        raise InputError("first line\nsecond line")
+
+    monkeypatch.setitem(cli_module.COMMANDS, "build", bad)
+    assert cli_module.main(["build"]) == 2
+    assert capsys.readouterr().err == "attitude-fmu build: error: first line; second line\n"
+
+
+def test_an_internal_error_ends_the_command_with_its_traceback():
+    # The console script as a user runs it, with a bug planted in one command.
+    code = ("import cosim.cli as c; c.COMMANDS['build'] = lambda args: 1 / 0; c.run_main()")
+    result = subprocess.run([sys.executable, "-c", code, "build"], capture_output=True,
+                            text=True, timeout=60)
+    assert result.returncode == 1
+    assert "Traceback (most recent call last)" in result.stderr, result.stderr
+    assert result.stderr.strip().splitlines()[-1] == "ZeroDivisionError: division by zero"
+
+
+def test_an_fmu_folder_that_is_a_file_is_bad_input(tmp_path):
+    folder = tmp_path / "not_a_folder"
+    folder.write_text("")
+    result = cli("validate", "--fmu-dir", folder)
+    assert result.returncode == 2
+    assert result.stderr.startswith("attitude-fmu validate: error: --fmu-dir "), result.stderr
 
 
 def test_every_command_has_help():
