@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from fmpy import extract, read_model_description
+from fmpy import calloc, extract, free, read_model_description
 from fmpy.fmi2 import (
     FMU2Slave,
     fmi2Boolean,
@@ -31,10 +31,10 @@ from fmpy.fmi2 import (
 from fmpy.logging import addLoggerProxy
 
 _STATUS = ("OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING")
-_libc = ctypes.CDLL(None)
-_libc.calloc.restype = ctypes.c_void_p
-_libc.calloc.argtypes = [ctypes.c_size_t, ctypes.c_size_t]
-_libc.free.argtypes = [ctypes.c_void_p]
+# The FMU's memory callbacks: fmpy's calloc and free, the C runtime's on every
+# platform (msvcrt on Windows, libc elsewhere), as fmpy's own default callbacks.
+_ALLOCATE = fmi2CallbackAllocateMemoryTYPE(calloc)
+_FREE = fmi2CallbackFreeMemoryTYPE(free)
 
 
 #: Whether this process has loaded a pythonfmu library (see ``exit_process``).
@@ -142,8 +142,8 @@ class Slave:
         _MESSAGES[self.fmu.instanceName] = self.messages
         callbacks = fmi2CallbackFunctions()
         callbacks.logger = _LOGGER
-        callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(_libc.calloc)
-        callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(_libc.free)
+        callbacks.allocateMemory = _ALLOCATE
+        callbacks.freeMemory = _FREE
         addLoggerProxy(ctypes.byref(callbacks))
         return callbacks
 
