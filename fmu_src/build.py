@@ -26,6 +26,7 @@ from pythonfmu import FmuBuilder
 
 from ccore import build as cbuild
 
+from .archive import write_zip
 from .ssp import write_ssp
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -38,7 +39,6 @@ _IGNORE = shutil.ignore_patterns("__pycache__", "*.pyc", "csrc", "_*_core_*")
 #: FMI capability flags written into ``<CoSimulation>`` (state save/restore works).
 OPTIONS = {"canGetAndSetFMUstate": True, "canSerializeFMUstate": True}
 
-_FIXED_TIME = (2020, 1, 1, 0, 0, 0)
 SSP_NAME = "DroneAttitude.ssp"
 
 
@@ -54,6 +54,7 @@ class FmuSpec:
     def sources(self) -> list[Path]:
         """Every file whose change makes the FMU out of date."""
         return [self.script, SOURCE / "fmu_support.py", SOURCE / "build.py",
+                SOURCE / "archive.py",
                 *sorted(CCORE.glob("*.py")), *sorted(self.package.rglob("*.py")),
                 *sorted(self.package.glob("csrc/*.[ch]"))]
 
@@ -111,14 +112,7 @@ def _repack(raw: Path, target: Path, requirements: str) -> None:
         entries = {info.filename: source.read(info) for info in source.infolist()
                    if "__pycache__" not in info.filename}
     entries["resources/requirements.txt"] = requirements.encode()
-    tmp = target.with_suffix(".fmu.part")
-    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as out:
-        for name in sorted(entries):
-            info = zipfile.ZipInfo(name, date_time=_FIXED_TIME)
-            info.compress_type = zipfile.ZIP_DEFLATED
-            info.external_attr = 0o644 << 16
-            out.writestr(info, entries[name])
-    tmp.replace(target)
+    write_zip(target, entries)
 
 
 def is_stale(dest: Path | str = ROOT / "dist") -> bool:

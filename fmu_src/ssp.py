@@ -14,12 +14,12 @@ import zipfile
 from pathlib import Path
 from xml.etree.ElementTree import Element, SubElement, tostring
 
+from .archive import write_zip
 from .fmu_support import UNITS
 
 SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
 SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 SENSORS = [f"{sensor}_{axis}" for sensor in ("gyro", "acc", "mag") for axis in "xyz"]
-_FIXED_TIME = (2020, 1, 1, 0, 0, 0)
 
 
 def _connectors(component: Element, description: Element) -> set[str]:
@@ -69,11 +69,6 @@ def write_ssp(estimator_fmu: Path, plant_fmu: Path, target: Path,
     ElementTree.register_namespace("ssd", SSD)
     ElementTree.register_namespace("ssc", SSC)
     xml = b'<?xml version="1.0" encoding="UTF-8"?>\n' + tostring(root)
-    with zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as archive:
-        for name, data in (("SystemStructure.ssd", xml),
-                           (f"resources/{plant_fmu.name}", plant_fmu.read_bytes()),
-                           (f"resources/{estimator_fmu.name}", estimator_fmu.read_bytes())):
-            info = zipfile.ZipInfo(name, date_time=_FIXED_TIME)
-            info.compress_type = zipfile.ZIP_DEFLATED
-            archive.writestr(info, data)
-    return target
+    return write_zip(target, {"SystemStructure.ssd": xml,
+                              f"resources/{plant_fmu.name}": plant_fmu.read_bytes(),
+                              f"resources/{estimator_fmu.name}": estimator_fmu.read_bytes()})
