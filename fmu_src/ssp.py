@@ -40,6 +40,22 @@ def _connectors(component: Element, description: Element) -> set[str]:
     return units
 
 
+def base_unit(unit: str) -> dict[str, str]:
+    """The ``BaseUnit`` attributes of ``unit`` (a key of ``UNITS``).
+
+    SSP 1.0 (``SystemStructureCommon.xsd``, ``TUnit``) requires exactly one
+    ``BaseUnit`` per ``Unit``; each of its attributes is optional, the SI
+    exponents default to 0, ``factor`` to 1 and ``offset`` to 0. An empty
+    ``BaseUnit`` therefore is the dimensionless unit "1", and only that: a
+    unit with no SI form here (a noise density's 1/sqrt(Hz) has a half-integer
+    exponent) cannot be declared, rather than be declared dimensionless.
+    """
+    attributes = UNITS[unit]
+    if not attributes and unit != "1":
+        raise ValueError(f"unit {unit!r} has no SI base-unit form; SSP 1.0 needs one")
+    return attributes
+
+
 def write_ssp(estimator_fmu: Path, plant_fmu: Path, target: Path,
               stop_time: float = 60.0) -> Path:
     """Write the SSP with both FMUs inside, to ``target``."""
@@ -64,7 +80,7 @@ def write_ssp(estimator_fmu: Path, plant_fmu: Path, target: Path,
     unit_definitions = SubElement(root, f"{{{SSD}}}Units")
     for unit in sorted(units):
         node = SubElement(unit_definitions, f"{{{SSC}}}Unit", name=unit)
-        SubElement(node, f"{{{SSC}}}BaseUnit", UNITS[unit])
+        SubElement(node, f"{{{SSC}}}BaseUnit", base_unit(unit))
     SubElement(root, f"{{{SSD}}}DefaultExperiment", startTime="0", stopTime=str(stop_time))
     ElementTree.register_namespace("ssd", SSD)
     ElementTree.register_namespace("ssc", SSC)

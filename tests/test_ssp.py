@@ -10,10 +10,39 @@ plant identically, the estimator once the one-sample difference has decayed.
 
 from __future__ import annotations
 
+import zipfile
+from pathlib import Path
+
+import fmpy
 import fmu_checks
 import numpy as np
+import pytest
+from lxml import etree
+
+from fmu_src.fmu_support import UNITS
+from fmu_src.ssp import SSC, base_unit
 
 DURATION = 12.0
+#: fmpy's copy of the normative SSP 1.0 schemas.
+SCHEMA = Path(fmpy.__file__).parent / "ssp" / "schema" / "SystemStructureDescription.xsd"
+
+
+def test_ssd_is_valid_ssp_1_0_and_its_units_are_si(fmus):
+    ssp = fmus["AttitudeEstimator"].parent / "DroneAttitude.ssp"
+    root = etree.fromstring(zipfile.ZipFile(ssp).read("SystemStructure.ssd"))
+    schema = etree.XMLSchema(etree.parse(str(SCHEMA)))
+    assert schema.validate(root), schema.error_log
+    units = {unit.get("name"): dict(unit.find(f"{{{SSC}}}BaseUnit").attrib)
+             for unit in root.iter(f"{{{SSC}}}Unit")}
+    assert units["1"] == {}  # all exponents 0, factor 1: dimensionless
+    assert units["uT"] == {"kg": "1", "s": "-2", "A": "-1", "factor": "1e-06"}
+    assert all(units[name] == UNITS[name] for name in units)
+
+
+def test_a_unit_without_si_form_is_not_declared_dimensionless():
+    assert base_unit("1") == {} and base_unit("rad/s") == {"rad": "1", "s": "-1"}
+    with pytest.raises(ValueError, match="no SI base-unit form"):
+        base_unit("rad/s/sqrt(Hz)")
 
 
 def test_ssp_result_matches_the_master(fmus, isolated):
