@@ -78,7 +78,8 @@ or, for VQF and Fusion, only uses its direction and norm consistency):
   seed 1000, 4.2 with ``k_P`` 2); its integral term
   ``b`` is a gyro bias estimate (rad/s; subtracted from the gyro), reported.
 - ``ahrs_ekf``: ``frame='NED'``; ``magnetic_ref`` the known field converted to
-  NED (or, when unknown, the dip angle from the first second of data);
+  NED (or, when unknown, the field's dip and magnitude from the mean of the
+  first second of data, as our ``mag_ref_from_data``: :func:`field_from_data`);
   ``noises`` = ``[1.0, 0.1^2, 0.1^2]``: the gyro variance (rad/s)^2 and the
   variances of the normalised acc and mag directions. The library scales
   the gyro variance by ``dt^2 / 4`` into the quaternion process noise, so a
@@ -174,11 +175,14 @@ def initial_quaternion(acc: np.ndarray, mag: np.ndarray, frame: str) -> np.ndarr
     return matrix_to_wxyz(EARTH_TO_ENU[frame].T @ body_to_enu)[0]
 
 
-def dip_from_data(acc: np.ndarray, mag: np.ndarray, samples: int) -> float:
-    """Magnetic dip (deg, positive down) from the mean of the first ``samples`` samples."""
-    a = np.mean(acc[:samples], axis=0)
-    m = np.mean(mag[:samples], axis=0)
-    return float(np.degrees(np.arcsin(-np.dot(a, m) / np.linalg.norm(a) / np.linalg.norm(m))))
+def field_from_data(acc: np.ndarray, mag: np.ndarray, samples: int) -> np.ndarray:
+    """The local field (ENU, north = its horizontal part) from the mean of the first samples.
+
+    Our filters' ``mag_ref_from_data`` (``estimator.alignment.reference_from_data``)
+    applied to the mean of the first ``samples`` accelerometer and magnetometer samples.
+    """
+    return alignment.reference_from_data(np.mean(acc[:samples], axis=0),
+                                         np.mean(mag[:samples], axis=0))
 
 
 VQF_BIAS_SIGMA_INIT = 3.0  # deg/s
@@ -238,9 +242,8 @@ def run_ahrs_ekf(gyro, acc, mag, dt, mag_ref=None, noises=AHRS_EKF_NOISES) -> Pe
     from ahrs.filters import EKF
 
     if mag_ref is None:
-        reference = dip_from_data(acc, mag, max(1, int(round(1.0 / dt))))
-    else:
-        reference = EARTH_TO_ENU["NED"].T @ np.asarray(mag_ref, float)  # ENU -> NED
+        mag_ref = field_from_data(acc, mag, max(1, int(round(1.0 / dt))))
+    reference = EARTH_TO_ENU["NED"].T @ np.asarray(mag_ref, float)  # ENU -> NED
     n = len(gyro)
     q = np.empty((n, 4))
     tic = clock.perf_counter()

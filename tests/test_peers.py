@@ -65,9 +65,15 @@ def test_bias_estimating_peers(name, biased):
 
 
 def test_ahrs_ekf_without_known_field(unbiased):
-    """The dip-from-data reference used for BROAD gives the same accuracy."""
+    """The field-from-data reference used for BROAD gives the same accuracy."""
     result = peers.run_ahrs_ekf(unbiased.gyro, unbiased.acc, unbiased.mag, DT, None)
     assert _errors_deg(result, unbiased)[unbiased.time >= SETTLE].max() < BOUND_DEG
+
+
+def test_field_from_data_is_the_field(unbiased):
+    # MAG_REF points north (no east component), so one noise-free sample gives it exactly.
+    field = peers.field_from_data(unbiased.acc, unbiased.mag, 1)
+    np.testing.assert_allclose(field, MAG_REF, atol=1e-9)
 
 
 def test_triad_and_frames(unbiased):
