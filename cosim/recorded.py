@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import csv
 import math
-import time as clock
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -38,8 +37,9 @@ from estimator.model import D
 from estimator.rotations import euler_from_dcm
 
 from .errors import InputError
+from .estimator_io import EstimatorIO
 from .fmu import Slave
-from .master import ESTIMATE, SENSORS, Estimate
+from .master import SENSORS, Estimate
 from .results import write_columns
 
 QUATERNION = ("quat_w", "quat_x", "quat_y", "quat_z")
@@ -222,34 +222,24 @@ def replay(recording: Recording, estimator_fmu: Path, parameters: dict[str, Any]
 
     ``progress`` wraps the loop over the samples (a progress bar, say).
     """
+    time, sensors = recording.time, recording.sensors
+    valid = np.column_stack([recording.acc_valid, recording.mag_valid])
+    n = len(time)
     slave = Slave(estimator_fmu, instance)
     try:
-        slave.setup(float(recording.time[0]), parameters)
-        inputs, outputs = slave.block(SENSORS), slave.block(ESTIMATE)
-        status_of, flags = slave.block(["status"]), slave.block(["acc_valid", "mag_valid"])
-        valid = np.column_stack([recording.acc_valid, recording.mag_valid])
-        n = len(recording.time)
-        values = np.empty((n, len(ESTIMATE)))
-        status = np.empty(n, dtype=np.int64)
-        inputs.set(recording.sensors[0])
-        flags.set(valid[0])
+        slave.setup(float(time[0]), parameters)
+        io = EstimatorIO(slave, n)
+        io.set_inputs(sensors[0], valid[0])
         slave.exit_initialization()
-        elapsed = 0.0
         for i in progress(range(n)):
-            values[i] = outputs.get()
-            status[i] = status_of.get()[0]
+            io.record(i)
             if i == n - 1:
                 break
-            inputs.set(recording.sensors[i])
-            flags.set(valid[i])
-            tic = clock.perf_counter()
-            slave.do_step(float(recording.time[i]), float(recording.time[i + 1] -
-                                                         recording.time[i]))
-            elapsed += clock.perf_counter() - tic
+            io.set_inputs(sensors[i], valid[i])
+            io.step(float(time[i]), float(time[i + 1] - time[i]))
     finally:
         slave.close()
-    return Estimate(x=values[:, :6], std=values[:, 6:12], nis=values[:, 12], status=status,
-                    step_time=elapsed / max(n - 1, 1))
+    return io.estimate()
 
 
 def broad_errors(euler: np.ndarray, quaternion: np.ndarray,

@@ -1,0 +1,76 @@
+"""One AttitudeEstimator instance's per-step exchange, shared by every loop that drives one.
+
+At each communication point a loop reads the estimator's outputs (the
+estimate at that time) into a row, sets the sensor samples of that time as
+its inputs, and steps it, timing the ``doStep``. ``EstimatorIO`` does exactly
+that for one instance and turns the rows into an ``Estimate``, picking its
+columns by the output names: the replay of a recording
+(``cosim.recorded.replay``) uses it; the co-simulation master can too.
+"""
+
+from __future__ import annotations
+
+import time as clock
+from collections.abc import Sequence
+
+import numpy as np
+
+from estimator import STATE_NAMES
+
+from .fmu import Slave
+from .master import ESTIMATE, SENSORS, Estimate
+
+#: Columns of ``ESTIMATE`` that make ``Estimate.x``, ``Estimate.std`` and ``Estimate.nis``.
+X_COLUMNS = [ESTIMATE.index(name) for name in STATE_NAMES]
+STD_COLUMNS = [ESTIMATE.index(f"std_{name}") for name in STATE_NAMES]
+NIS_COLUMN = ESTIMATE.index("nis")
+
+
+def estimate_from(values: np.ndarray, status: np.ndarray, step_time: float) -> Estimate:
+    """An ``Estimate`` from rows of the ``ESTIMATE`` outputs and the ``status`` of each row."""
+    return Estimate(x=values[:, X_COLUMNS], std=values[:, STD_COLUMNS],
+                    nis=values[:, NIS_COLUMN].copy(), status=status, step_time=step_time)
+
+
+class EstimatorIO:
+    """Inputs, outputs and step timing of one estimator instance over ``rows`` points.
+
+    Parameters
+    ----------
+    slave : the instance, set up (in initialization mode) or already initialised.
+    rows : number of communication points to record (steps + 1).
+    """
+
+    def __init__(self, slave: Slave, rows: int) -> None:
+        self.slave = slave
+        self._inputs = slave.block(SENSORS)
+        self._flags = slave.block(["acc_valid", "mag_valid"])
+        self._outputs = slave.block(ESTIMATE)
+        self._status = slave.block(["status"])
+        self.values = np.empty((rows, len(ESTIMATE)))
+        self.status = np.empty(rows, dtype=np.int64)
+        self._seconds = 0.0
+        self._steps = 0
+
+    def set_inputs(self, sensors: Sequence[float],
+                   valid: Sequence[bool] | None = None) -> None:
+        """Set the nine sensor samples (``SENSORS`` order) and, if given, ``acc/mag_valid``."""
+        self._inputs.set(sensors)
+        if valid is not None:
+            self._flags.set(valid)
+
+    def record(self, row: int) -> None:
+        """Store the current outputs as row ``row``."""
+        self.values[row] = self._outputs.get()
+        self.status[row] = self._status.get()[0]
+
+    def step(self, time: float, step: float) -> None:
+        """``doStep(time, step)``, timed."""
+        tic = clock.perf_counter()
+        self.slave.do_step(time, step)
+        self._seconds += clock.perf_counter() - tic
+        self._steps += 1
+
+    def estimate(self) -> Estimate:
+        """The recorded rows as an ``Estimate``; ``step_time`` the mean ``doStep`` wall time."""
+        return estimate_from(self.values, self.status, self._seconds / max(self._steps, 1))
