@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import csv
 import math
-import time as clock
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -37,8 +36,10 @@ from scipy.spatial.transform import Rotation
 from estimator.model import D
 from estimator.rotations import euler_from_dcm
 
+from .errors import InputError
+from .estimator_io import EstimatorIO
 from .fmu import Slave
-from .master import ESTIMATE, SENSORS, Estimate
+from .master import SENSORS, Estimate
 from .results import write_columns
 
 QUATERNION = ("quat_w", "quat_x", "quat_y", "quat_z")
@@ -49,7 +50,7 @@ TRUTH = "truth"
 AUTOPILOT = "autopilot estimate"
 
 
-class RecordingError(ValueError):
+class RecordingError(InputError):
     """A recording file cannot be read; the message says where and why."""
 
 
@@ -160,23 +161,30 @@ def _number(text: str, where: str) -> float:
 
 def read_csv(path: Path) -> Recording:
     """A recording in the CSV format of this module's docstring."""
-    with open(path, newline="") as stream:
-        lines = [(i + 1, line) for i, line in enumerate(stream) if not line.startswith("#")]
+    try:
+        with open(path, newline="") as stream:
+            lines = [(i + 1, line) for i, line in enumerate(stream) if not line.startswith("#")]
+    except UnicodeDecodeError as error:
+        raise RecordingError(f"{path}: not a text file ({error.reason} at byte "
+                             f"{error.start})") from None
     if not lines:
         raise RecordingError(f"{path}: empty file")
-    header = [name.strip() for name in next(csv.reader([lines[0][1]]))]
-    missing = [name for name in ("time", *SENSORS) if name not in header]
-    if missing:
-        raise RecordingError(f"{path}: missing column(s) {', '.join(missing)}")
-    rows = []
-    for number, row in zip((n for n, _ in lines[1:]), csv.reader(text for _, text in lines[1:]),
-                           strict=True):
-        if not row:
-            continue
-        if len(row) != len(header):
-            raise RecordingError(f"{path}, line {number}: {len(row)} values for "
-                                 f"{len(header)} columns")
-        rows.append([_number(value, f"{path}, line {number}") for value in row])
+    try:
+        header = [name.strip() for name in next(csv.reader([lines[0][1]]))]
+        missing = [name for name in ("time", *SENSORS) if name not in header]
+        if missing:
+            raise RecordingError(f"{path}: missing column(s) {', '.join(missing)}")
+        rows = []
+        for number, row in zip((n for n, _ in lines[1:]),
+                               csv.reader(text for _, text in lines[1:]), strict=True):
+            if not row:
+                continue
+            if len(row) != len(header):
+                raise RecordingError(f"{path}, line {number}: {len(row)} values for "
+                                     f"{len(header)} columns")
+            rows.append([_number(value, f"{path}, line {number}") for value in row])
+    except csv.Error as error:
+        raise RecordingError(f"{path}: not a CSV file ({error})") from None
     if len(rows) < 2:
         raise RecordingError(f"{path}: fewer than 2 samples")
     table = dict(zip(header, np.array(rows).T, strict=True))
@@ -214,34 +222,24 @@ def replay(recording: Recording, estimator_fmu: Path, parameters: dict[str, Any]
 
     ``progress`` wraps the loop over the samples (a progress bar, say).
     """
+    time, sensors = recording.time, recording.sensors
+    valid = np.column_stack([recording.acc_valid, recording.mag_valid])
+    n = len(time)
     slave = Slave(estimator_fmu, instance)
     try:
-        slave.setup(float(recording.time[0]), parameters)
-        inputs, outputs = slave.block(SENSORS), slave.block(ESTIMATE)
-        status_of, flags = slave.block(["status"]), slave.block(["acc_valid", "mag_valid"])
-        valid = np.column_stack([recording.acc_valid, recording.mag_valid])
-        n = len(recording.time)
-        values = np.empty((n, len(ESTIMATE)))
-        status = np.empty(n, dtype=np.int64)
-        inputs.set(recording.sensors[0])
-        flags.set(valid[0])
+        slave.setup(float(time[0]), parameters)
+        io = EstimatorIO(slave, n)
+        io.set_inputs(sensors[0], valid[0])
         slave.exit_initialization()
-        elapsed = 0.0
         for i in progress(range(n)):
-            values[i] = outputs.get()
-            status[i] = status_of.get()[0]
+            io.record(i)
             if i == n - 1:
                 break
-            inputs.set(recording.sensors[i])
-            flags.set(valid[i])
-            tic = clock.perf_counter()
-            slave.do_step(float(recording.time[i]), float(recording.time[i + 1] -
-                                                         recording.time[i]))
-            elapsed += clock.perf_counter() - tic
+            io.set_inputs(sensors[i], valid[i])
+            io.step(float(time[i]), float(time[i + 1] - time[i]))
     finally:
         slave.close()
-    return Estimate(x=values[:, :6], std=values[:, 6:12], nis=values[:, 12], status=status,
-                    step_time=elapsed / max(n - 1, 1))
+    return io.estimate()
 
 
 def broad_errors(euler: np.ndarray, quaternion: np.ndarray,

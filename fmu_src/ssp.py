@@ -16,11 +16,11 @@ from xml.etree.ElementTree import Element, SubElement, tostring
 
 from estimator.variables import INPUTS as SENSORS
 
+from .archive import write_zip
 from .fmu_support import UNITS
 
 SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
 SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
-_FIXED_TIME = (2020, 1, 1, 0, 0, 0)
 
 
 def _connectors(component: Element, description: Element) -> set[str]:
@@ -39,6 +39,22 @@ def _connectors(component: Element, description: Element) -> set[str]:
         units.update(attributes.values())
         SubElement(connector, f"{{{SSC}}}{value.tag}", attributes)
     return units
+
+
+def base_unit(unit: str) -> dict[str, str]:
+    """The ``BaseUnit`` attributes of ``unit`` (a key of ``UNITS``).
+
+    SSP 1.0 (``SystemStructureCommon.xsd``, ``TUnit``) requires exactly one
+    ``BaseUnit`` per ``Unit``; each of its attributes is optional, the SI
+    exponents default to 0, ``factor`` to 1 and ``offset`` to 0. An empty
+    ``BaseUnit`` therefore is the dimensionless unit "1", and only that: a
+    unit with no SI form here (a noise density's 1/sqrt(Hz) has a half-integer
+    exponent) cannot be declared, rather than be declared dimensionless.
+    """
+    attributes = UNITS[unit]
+    if not attributes and unit != "1":
+        raise ValueError(f"unit {unit!r} has no SI base-unit form; SSP 1.0 needs one")
+    return attributes
 
 
 def write_ssp(estimator_fmu: Path, plant_fmu: Path, target: Path,
@@ -65,16 +81,11 @@ def write_ssp(estimator_fmu: Path, plant_fmu: Path, target: Path,
     unit_definitions = SubElement(root, f"{{{SSD}}}Units")
     for unit in sorted(units):
         node = SubElement(unit_definitions, f"{{{SSC}}}Unit", name=unit)
-        SubElement(node, f"{{{SSC}}}BaseUnit", UNITS[unit])
+        SubElement(node, f"{{{SSC}}}BaseUnit", base_unit(unit))
     SubElement(root, f"{{{SSD}}}DefaultExperiment", startTime="0", stopTime=str(stop_time))
     ElementTree.register_namespace("ssd", SSD)
     ElementTree.register_namespace("ssc", SSC)
     xml = b'<?xml version="1.0" encoding="UTF-8"?>\n' + tostring(root)
-    with zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as archive:
-        for name, data in (("SystemStructure.ssd", xml),
-                           (f"resources/{plant_fmu.name}", plant_fmu.read_bytes()),
-                           (f"resources/{estimator_fmu.name}", estimator_fmu.read_bytes())):
-            info = zipfile.ZipInfo(name, date_time=_FIXED_TIME)
-            info.compress_type = zipfile.ZIP_DEFLATED
-            archive.writestr(info, data)
-    return target
+    return write_zip(target, {"SystemStructure.ssd": xml,
+                              f"resources/{plant_fmu.name}": plant_fmu.read_bytes(),
+                              f"resources/{estimator_fmu.name}": estimator_fmu.read_bytes()})
