@@ -8,9 +8,11 @@ bias about the vertical not at all from the accelerometer).
 Rest is detected as in VQF (Laidig & Seel 2023): both the gyro and the
 accelerometer stay within ``rest_gyro_threshold`` and ``rest_acc_threshold``
 of their own low-passed values (``LOWPASS_TIME``), and the low-passed rate
-within ``rest_gyro_threshold`` plus three sigma of the bias estimate, for
+within ``rest_gyro_threshold`` of the bias estimate (VQF's ``biasClip``), for
 ``rest_time`` seconds without a break. A slow steady rotation passes the first
-two tests; the third stops it when it exceeds what the bias could explain.
+two tests; the third stops it. (Allowing three sigma of the bias there made a
+5.7 deg/s yaw at the start, with ``std_bias0`` = 2.9 deg/s, count as rest and
+turn into bias.)
 Then the sample updates the bias with
 
 .. math:: y = \mathrm{gyro},\quad h(x) = \beta,\quad
@@ -23,7 +25,6 @@ hide (a hand, a table, a vehicle on the ground), correlated over ``tau`` =
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -81,12 +82,9 @@ class RestDetector:
             s.started = True
         gyro_lp = lowpass_step(s.gyro_stages, gyro, LOWPASS_TIME, dt)
         acc_lp = lowpass_step(s.acc_stages, acc, LOWPASS_TIME, dt)
-        P = estimate.covariance
-        bias_std = math.sqrt(max(P[3, 3], P[4, 4], P[5, 5]))
         still = (float(np.sum((gyro - gyro_lp) ** 2)) < p.rest_gyro_threshold**2
                  and float(np.sum((acc - acc_lp) ** 2)) < p.rest_acc_threshold**2
-                 and float(np.max(np.abs(gyro_lp - estimate.mean[3:])))
-                 < p.rest_gyro_threshold + 3.0 * bias_std)
+                 and float(np.max(np.abs(gyro_lp - estimate.mean[3:]))) < p.rest_gyro_threshold)
         s.still_time = s.still_time + dt if still else 0.0
         if s.still_time < p.rest_time:
             return None, Status(0)
