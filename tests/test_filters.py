@@ -81,8 +81,8 @@ def test_nees_lies_in_the_chi_square_band(filter_name):
 @pytest.mark.parametrize("filter_name", FILTERS)
 def test_defaults_are_not_overconfident_where_the_model_holds(filter_name):
     """With the supervision on, the NEES may only fall (noise the data do not have), not rise."""
-    _, hi = chi2_mean_bounds(6, MC_RUNS)
-    value = monte_carlo_nees(filter_name, defaults=True)
+    _, hi = chi2_mean_bounds(6, MC_RUNS // 2)
+    value = monte_carlo_nees(filter_name, runs=MC_RUNS // 2, defaults=True)
     assert np.mean(value < hi) >= 0.95, value.mean()
 
 

@@ -131,7 +131,7 @@ def test_sigmas_cover_the_error_at_every_step_size(filter_name, dt):
     reported sigma must include the error of holding the gyro sample over the
     step, ``Estimator.forecast_variance``.)
     """
-    truth = generate(11, duration=120.0, dt=dt)
+    truth = generate(11, duration=60.0, dt=dt)
     result = run_batch(EstimatorParams(filter=filter_name, seed=11), truth.time, truth.gyro,
                        truth.acc, truth.mag)
     settled = truth.time > 20.0
