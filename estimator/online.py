@@ -6,7 +6,9 @@ does with the samples at ``t``. It reads as its phases:
 1. **screen** the samples (``supervision/screening.py``): non-finite, invalid
    and all-zero vectors never reach the filter;
 2. **align** from the first usable accelerometer and magnetometer pair when
-   ``init_from_data`` / ``mag_ref_from_data`` ask for it (TRIAD);
+   ``init_from_data`` / ``mag_ref_from_data`` ask for it (TRIAD), and re-align
+   at the first plausible pair after a saturated gyro sample (``saturated``),
+   whose rotation is unknown;
 3. **update** with each measurement kind in turn, each built and tested by its
    supervision module: the gravity direction (``accelerometer.py``), the field
    direction or heading (``magnetometer.py``), the zero-rate pseudo-measurement
@@ -60,6 +62,8 @@ SINGULARITY_MARGIN = math.radians(5.0)
 #: s; correlation time of the gyro's relative rate error (``gyro_scale_error``): the
 #: rotation error it causes grows like a random walk over rotations of about this length.
 SCALE_ERROR_TIME = 0.5
+#: Fraction of ``gyro_range`` from which a gyro component counts as saturated.
+SATURATION = 0.99
 #: Version of the ``get_state`` layout.
 STATE_VERSION = 2
 
@@ -97,6 +101,8 @@ class EstimatorState:
 
     needs_alignment: bool = False
     needs_reference: bool = False
+    needs_realignment: bool = False
+    """A saturated gyro sample left the attitude unknown: re-align at the next usable pair."""
     have_previous: bool = False
     previous_gyro: np.ndarray = array_field(3)
     """rad/s, the gyro sample of the previous step."""
@@ -217,11 +223,18 @@ class Estimator:
             raise ValueError(f"dt must be a finite number > 0, got {dt!r}")
         gyro, acc, mag = (np.asarray(v, dtype=float) for v in (gyro, acc, mag))
         u, status = self._screen_gyro(gyro)
+        saturated = self.saturated(u)
+        if saturated:
+            status |= Status.GYRO_SATURATED
         acc_ok, acc_status = usable(acc, acc_valid, Status.ACC_REJECTED)
         mag_ok, mag_status = usable(mag, mag_valid, Status.MAG_REJECTED)
         status |= acc_status | mag_status
         if (self.state.needs_alignment or self.state.needs_reference) and acc_ok and mag_ok:
             status |= self._align(acc, mag)
+        elif (self.state.needs_realignment and not saturated and acc_ok and mag_ok
+              and self.recovery.plausible(acc, mag, self.magnetometer.state.reference.norm)):
+            status |= self._realign(acc, mag)
+        self.state.needs_realignment |= saturated
         nis = 0.0
         if not status & Status.REINITIALIZED:
             nis, update_status = self._update(u, acc if acc_ok else None,
@@ -326,6 +339,7 @@ class Estimator:
         self.filter.reset(np.concatenate([attitude, x[3:]]), P0)
         self.accelerometer.restart()
         self.magnetometer.restart()
+        self.state.needs_realignment = False
         return Status.REINITIALIZED
 
     def _predict(self, u: np.ndarray, dt: float, correct_previous: bool) -> None:
@@ -340,7 +354,10 @@ class Estimator:
         body_rotation = so3_exp(-(u - self.filter.mean[3:]) * dt)
         if rotation is not None:
             body_rotation = body_rotation @ so3_exp(rotation)
-        self.accelerometer.advance(body_rotation)
+        if self.saturated(u):  # the gyro-propagated frame took an unknown rotation
+            self.accelerometer.restart()
+        else:
+            self.accelerometer.advance(body_rotation)
         s.previous_gyro, s.previous_dt, s.held_rate = u.copy(), dt, u.copy()
         s.have_previous = True
 
@@ -350,10 +367,21 @@ class Estimator:
         The white gyro noise of ``PROBLEM.md`` does not describe the gyro's
         relative rate error ``gyro_scale_error`` = ``s`` (scale factor, axis
         misalignment); correlated over rotations of about ``SCALE_ERROR_TIME`` =
-        ``T``, it adds ``(s |omega|)^2 T dt`` over a step ``dt``.
+        ``T``, it adds ``(s |omega|)^2 T dt`` over a step ``dt``. A saturated
+        sample (``saturated``) says only that the rate is beyond the full scale
+        ``gyro_range`` = ``W``: the step's rotation is unknown by about
+        ``W dt``, which adds ``(W dt)^2``.
         """
         rate = float(np.linalg.norm(u - self.filter.mean[3:]))
-        return (self.params.gyro_scale_error * rate) ** 2 * SCALE_ERROR_TIME * dt
+        variance = (self.params.gyro_scale_error * rate) ** 2 * SCALE_ERROR_TIME * dt
+        if self.saturated(u):
+            variance += (self.params.gyro_range * dt) ** 2
+        return variance
+
+    def saturated(self, u: np.ndarray) -> bool:
+        """Whether a component of the gyro sample ``u`` (rad/s) is beyond 99 % of ``gyro_range``."""
+        W = self.params.gyro_range
+        return W > 0 and float(np.max(np.abs(u))) >= SATURATION * W
 
     def forecast_variance(self, u: np.ndarray, dt: float) -> float:
         r"""Rotation error variance (rad^2 per axis) of the reported forecast's held sample.

@@ -27,6 +27,7 @@ class Status(IntFlag):
     REST = 2048
     MAG_NEW_FIELD = 4096
     ACC_NORM = 8192
+    GYRO_SATURATED = 16384
 
 
 MEANING: dict[Status, str] = {
@@ -44,6 +45,7 @@ MEANING: dict[Status, str] = {
     Status.REST: "rest detected: zero-rate update of the gyro bias",
     Status.MAG_NEW_FIELD: "a lasting new field accepted as the magnetometer reference",
     Status.ACC_NORM: "specific-force norm off g by more than acc_norm_tolerance",
+    Status.GYRO_SATURATED: "gyro sample at its full scale (gyro_range): attitude sigma widened",
 }
 
 

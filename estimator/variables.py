@@ -237,6 +237,9 @@ def _parameters() -> list[Variable]:
           "this long while the body rotates is taken as the new reference", "s", **_POSITIVE),
         p("mag_new_field_rate", 70, "Real", 20.0 * _DEG, "Rotation rate above which the "
           "consistency of a new field counts", "rad/s", **_NON_NEGATIVE),
+        p("gyro_range", 71, "Real", 2000.0 * _DEG, "Gyro full scale: a sample with a "
+          "component beyond 99 % of it is taken as saturated (0: no test)", "rad/s",
+          **_NON_NEGATIVE),
     ]
 
 

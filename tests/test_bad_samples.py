@@ -138,28 +138,39 @@ def test_zero_vectors_are_rejected_not_used(truth, clean_error, filter_name):
 
 @pytest.mark.parametrize("filter_name", FILTERS)
 @pytest.mark.parametrize(("count", "value"), [(1, 35.0), (5, -35.0)])
-def test_saturated_gyro_is_recovered(truth, filter_name, count, value):
+@pytest.mark.parametrize("detected", [True, False])
+def test_saturated_gyro_is_recovered(truth, filter_name, count, value, detected):
     """The x gyro at full scale for ``count`` samples from t = 8 s (true rate about 0.3 rad/s).
 
-    The estimate jumps by ~20 deg (1 sample) / ~100 deg (5); it is re-aligned
-    (bit 16) 1-1.3 s later; from t = 11 s the error is below 1 deg, from
-    t = 13 s below 0.3 deg [measured, all filters: peak 30 / 110 deg,
-    re-aligned once at 9.02 s, max 0.16-0.75 deg from 11 s, 0.10-0.20 deg from
-    13 s; clean run 0.11 deg after 8 s]. Before the re-alignment existed:
-    still 19 / 100 deg off at 18-19 s.
+    The estimate jumps by ~20 deg (1 sample) / ~100 deg (5). With the default
+    ``gyro_range`` (2000 deg/s) the samples are flagged and the attitude is
+    re-aligned at the first step after them; with ``gyro_range = 0`` (no test)
+    the lost-track test re-aligns it 1-1.3 s later [measured before the
+    saturation test existed, all filters: re-aligned once at 9.02 s, max
+    0.16-0.75 deg from 11 s; without any re-alignment still 19 / 100 deg off at
+    18-19 s]. Either way: below 1 deg from 11 s, below 0.3 deg from 13 s.
     """
     k = 800
     gyro = truth.gyro.copy()
     gyro[k:k + count, 0] = value
-    result = run_batch(EstimatorParams(filter=filter_name), truth.time, gyro, truth.acc,
-                       truth.mag, keep_covariance=True)
+    params = EstimatorParams(filter=filter_name)
+    if not detected:
+        params = params.replace(gyro_range=0.0)
+    result = run_batch(params, truth.time, gyro, truth.acc, truth.mag, keep_covariance=True)
     assert_sound(result)
     error = error_deg(result, truth)
     t = truth.time
-    assert error[(t > 8.0) & (t < 9.0)].max() > 15.0  # the glitch does hit the estimate
     reinit = 1 + np.flatnonzero(result.status[1:] & Status.REINITIALIZED)  # row 0: alignment
     assert len(reinit) >= 1
-    assert 9.0 < t[reinit[0]] < 9.3 and np.all(t[reinit] < 11.0)
+    flagged = np.flatnonzero(result.status & Status.GYRO_SATURATED)
+    if detected:
+        np.testing.assert_array_equal(flagged, np.arange(k, k + count) + 1)  # row = step + 1
+        assert reinit[0] == k + count + 1  # the row after the first unsaturated step
+    else:
+        assert len(flagged) == 0
+        assert error[(t > 8.0) & (t < 9.0)].max() > 15.0  # the glitch does hit the estimate
+        assert 9.0 < t[reinit[0]] < 9.3
+    assert np.all(t[reinit] < 11.0)
     assert error[t >= 11.0].max() < 1.0
     assert error[t >= 13.0].max() < 0.3
 
@@ -221,13 +232,12 @@ BAD_START, BAD_END = 200, 500  # bad samples only over 2-5 s, then 4 s of clean 
     ),
 )
 def test_random_bad_sample_sequences(filter_name, events):
-    """Any mix of bad samples over 2-5 s: sound, bits exact; below 2 deg over the last 0.5 s
-    unless the gyro saturated (see ``test_glitch_about_the_field_axis_is_recovered``).
+    """Any mix of bad samples over 2-5 s: sound, bits exact, below 2 deg over the last 0.5 s.
 
-    With saturations, the error at the end is not bounded yet: two saturations
-    can leave a large error about the field's axis, which the magnetometer cannot
-    see; the accelerometer, whose adaptive noise the glitch also inflated, then
-    corrects it over tens of seconds.
+    (A saturation is 35 rad/s, beyond 99 % of the default ``gyro_range`` of
+    2000 deg/s: each one re-aligns at the next plausible sample pair. Before
+    that, two saturations could leave a large error about the field's axis that
+    no trusted sensor saw, corrected over tens of seconds.)
     """
     truth = SHORT
     n = len(truth.time)
@@ -265,22 +275,23 @@ def test_random_bad_sample_sequences(filter_name, events):
     zero_mag = ~np.any(mag, axis=1) & mag_valid
     assert np.all(status[zero_acc[:-1]] & Status.ACC_REJECTED)
     assert np.all(status[zero_mag[:-1]] & Status.MAG_REJECTED)
-    if not any(kind == "gyro_sat" for _, kind, *_ in events):
-        error = error_deg(result, truth)
-        assert error[-50:].max() < 2.0
+    error = error_deg(result, truth)
+    assert error[-50:].max() < 2.0
+    saturated = np.any(np.abs(gyro) >= 0.99 * EstimatorParams().gyro_range, axis=1)
+    np.testing.assert_array_equal((status & Status.GYRO_SATURATED) > 0, saturated[:-1])
 
 
-@pytest.mark.xfail(strict=True, reason="known defect: a gyro glitch inflates the accelerometer's "
-                   "adaptive noise for ~10 s, and an error about the field axis is then seen "
-                   "by no sensor that is trusted, so the lost-track test does not fire")
 @pytest.mark.parametrize("filter_name", FILTERS)
 def test_glitch_about_the_field_axis_is_recovered(filter_name):
-    """Saturations about y (0.05 s at +35 rad/s at 3.47 s) and x (at 3.59 s): back below 2 deg."""
+    """Saturations about y (0.05 s at +35 rad/s at 3.47 s) and x (at 3.59 s): back below 2 deg.
+
+    The net error lies about the field's axis: the magnetometer cannot see it.
+    """
     truth = SHORT
     gyro = truth.gyro.copy()
     gyro[347:352, 1] = 35.0
     gyro[359:364, 0] = 35.0
     result = run_batch(EstimatorParams(filter=filter_name, ensemble_size=50), truth.time, gyro,
-                       truth.acc, truth.mag)
+                       truth.acc, truth.mag, keep_covariance=True)
     assert_sound(result)
     assert error_deg(result, truth)[-50:].max() < 2.0

@@ -4,13 +4,13 @@ When, for more than ``gate_timeout`` seconds without a break, both the
 accelerometer and the magnetometer disagree with the estimate (their NIS above
 their gates, or for the magnetometer its dip test failing) while both norms
 are plausible (``PLAUSIBLE_ACC``, ``PLAUSIBLE_FIELD``), the estimate itself is
-wrong and overconfident: e.g. after gyro samples at full scale (35 rad/s for
-10 ms is a 20 deg rotation). The gates' timeout lets the sensors back in with
-inflated noise, whose correction shrinks as the innovation grows, so that
-alone can take long. The attitude is then re-aligned from the current samples
-(TRIAD, one-sigma ``std_att0``), the bias estimate and its covariance kept,
-and ``Status.REINITIALIZED`` set. One sensor disagreeing alone (acceleration,
-magnetic disturbance) never triggers it.
+wrong and overconfident: e.g. after a gyro glitch that ``gyro_range`` does
+not catch (a saturated sample re-aligns at once, ``online.py``). The gates'
+timeout lets the sensors back in with inflated noise, whose correction shrinks
+as the innovation grows, so that alone can take long. The attitude is then
+re-aligned from the current samples (TRIAD, one-sigma ``std_att0``), the bias
+estimate and its covariance kept, and ``Status.REINITIALIZED`` set. One
+sensor disagreeing alone (acceleration, magnetic disturbance) never triggers it.
 """
 
 from __future__ import annotations
@@ -58,9 +58,7 @@ class LostTrack:
         if p.gate_timeout <= 0 or acc is None or mag is None:
             s.lost_time = 0.0
             return False
-        plausible = (abs(float(np.linalg.norm(acc)) / p.g - 1.0) < PLAUSIBLE_ACC
-                     and abs(float(np.linalg.norm(mag)) / field_norm - 1.0) < PLAUSIBLE_FIELD)
-        if not (plausible and acc_disagrees and mag_disagrees):
+        if not (self.plausible(acc, mag, field_norm) and acc_disagrees and mag_disagrees):
             s.lost_time = 0.0
             return False
         s.lost_time += dt
@@ -68,3 +66,8 @@ class LostTrack:
             s.lost_time = 0.0
             return True
         return False
+
+    def plausible(self, acc: np.ndarray, mag: np.ndarray, field_norm: float) -> bool:
+        """Whether both norms are close enough to ``g`` and ``field_norm`` to align from."""
+        return (abs(float(np.linalg.norm(acc)) / self.params.g - 1.0) < PLAUSIBLE_ACC
+                and abs(float(np.linalg.norm(mag)) / field_norm - 1.0) < PLAUSIBLE_FIELD)
