@@ -1,0 +1,94 @@
+"""Our filters against VQF on the BROAD trials of ``../shared/data/broad/``, with issue 10's set.
+
+``python benchmarks/broad_trials.py [--filters ekf,ukf,enkf] [--ablation]`` runs
+the library (the FMU's own code, ``run_batch``) on every trial with the sensor's
+figures as parameters and every other parameter at its default, and VQF
+(``vqf.VQF`` with its defaults, its output unshifted as the issue measured it)
+on the same samples. Prints BROAD's total / inclination / heading RMSE (deg)
+per trial, the ratio to VQF, and the fraction of roll and pitch errors inside
+their reported 3 sigma. ``--ablation`` repeats the CDEKF with each supervision
+mechanism off in turn.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from cosim.recorded import broad_errors, quaternion_to_euler, read
+from estimator import EstimatorParams, run_batch
+from estimator.metrics import euler_error
+
+BROAD = Path(__file__).resolve().parents[2] / "shared" / "data" / "broad"
+#: Issue 10's parameter set: the sensor's figures; everything else at its default.
+SENSOR = dict(gyro_noise_density=1.03e-4, gyro_bias_drift=1e-4, acc_noise_std=0.5,
+              mag_noise_std=2.0, std_att0=0.05, std_bias0=0.01, bias0=(0.0, 0.0, 0.0),
+              init_from_data=True, mag_ref_from_data=True, g=9.81)
+ABLATION = {
+    "acc low-pass off": {"acc_lowpass_time": 0.0},
+    "acc adaptive noise off": {"acc_adapt_time": 0.0},
+    "mag field error off": {"mag_field_error": 0.0, "mag_correlation_time": 0.0},
+    "mag disturbance test off": {"mag_dip_tolerance": 0.0, "mag_norm_tolerance": 0.0},
+    "gates off": {"acc_gate": 0.0, "mag_gate": 0.0},
+    "gyro scale error off": {"gyro_scale_error": 0.0},
+    "rest detection off": {"rest_detection": False},
+}
+
+
+def score(params: EstimatorParams, recording) -> tuple[dict[str, float], float]:
+    """BROAD's errors of one run and the fraction of roll/pitch errors inside 3 sigma."""
+    s = recording.sensors
+    result = run_batch(params, recording.time, s[:, :3], s[:, 3:6], s[:, 6:],
+                       recording.acc_valid, recording.mag_valid)
+    errors = broad_errors(result.x[:, :3], recording.quaternion, recording.scored)
+    good = recording.scored & np.all(np.isfinite(recording.quaternion), axis=1)
+    error = euler_error(result.x[good, :3], quaternion_to_euler(recording.quaternion[good]))
+    inside = float(np.mean(np.abs(error[:, :2]) <= 3.0 * result.std[good][:, :2]))
+    return errors, inside
+
+
+def vqf_total(recording) -> float:
+    from vqf import VQF
+
+    s = np.ascontiguousarray(recording.sensors, dtype=float)
+    dt = float(np.median(np.diff(recording.time)))
+    quat = VQF(dt).updateBatch(s[:, :3].copy(), s[:, 3:6].copy(), s[:, 6:].copy())["quat9D"]
+    return broad_errors(quaternion_to_euler(quat), recording.quaternion, recording.scored)["total"]
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--filters", default="ekf,ukf,enkf")
+    parser.add_argument("--ablation", action="store_true")
+    args = parser.parse_args()
+    files = sorted(BROAD.glob("*.hdf5"))
+    if not files:
+        print(f"no BROAD trials in {BROAD}")
+        return 2
+    recordings = [read(f) for f in files]
+    vqf = [vqf_total(r) for r in recordings]
+    runs = {name: {"filter": name} for name in args.filters.split(",")}
+    if args.ablation:
+        runs.update({f"ekf, {label}": {"filter": "ekf", **changes}
+                     for label, changes in ABLATION.items()})
+    print(f"VQF: {' '.join(f'{v:.2f}' for v in vqf)}  mean {np.mean(vqf):.2f} deg")
+    for label, changes in runs.items():
+        params = EstimatorParams(**{**SENSOR, **changes})
+        totals, ratios = [], []
+        for f, recording, v in zip(files, recordings, vqf, strict=True):
+            errors, inside = score(params, recording)
+            totals.append(errors["total"])
+            ratios.append(errors["total"] / v)
+            print(f"{label:32s} {f.name[:2]}  total {errors['total']:5.2f}  inclination "
+                  f"{errors['inclination']:5.2f}  heading {errors['heading']:5.2f}  x VQF "
+                  f"{ratios[-1]:4.2f}  in 3 sigma {inside:.3f}", flush=True)
+        print(f"{label:32s} mean {np.mean(totals):.2f} deg (VQF {np.mean(vqf):.2f}), worst "
+              f"{max(ratios):.2f} x VQF", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
