@@ -29,8 +29,9 @@ sys.path.insert(0, str(ROOT / "tests"))
 
 from truth import generate  # noqa: E402
 
+from cosim.estimator_io import ESTIMATE, SENSORS  # noqa: E402
 from cosim.fmu import Slave, exit_process  # noqa: E402
-from cosim.master import ESTIMATE, SENSORS, ensure_fmus  # noqa: E402
+from cosim.master import ensure_fmus  # noqa: E402
 from estimator import FILTERS, Estimator, EstimatorParams  # noqa: E402
 from estimator.variables import FILTER_CODES  # noqa: E402
 

@@ -25,7 +25,7 @@ from .parameters import check_estimator, check_plant
 from .recorded import Recording
 
 if TYPE_CHECKING:
-    from .master import Estimate
+    from .estimator_io import Estimate
 
 DEFAULT_OUT = Path("results")
 

@@ -5,25 +5,51 @@ estimate at that time) into a row, sets the sensor samples of that time as
 its inputs, and steps it, timing the ``doStep``. ``EstimatorIO`` does exactly
 that for one instance and turns the rows into an ``Estimate``, picking its
 columns by the output names: the replay of a recording
-(``cosim.recorded.replay``) uses it; the co-simulation master can too.
+(``cosim.recorded.replay``) and the co-simulation master use it.
 """
 
 from __future__ import annotations
 
 import time as clock
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
 from estimator import STATE_NAMES
+from estimator.variables import INPUTS, OUTPUTS
 
 from .fmu import Slave
-from .master import ESTIMATE, SENSORS, Estimate
+
+#: The estimator FMU's sensor inputs, in ``INTERFACE.md`` order.
+SENSORS = INPUTS
+#: Its Real outputs, in ``INTERFACE.md`` order (``status`` is read on its own).
+ESTIMATE = tuple(name for name in OUTPUTS if name != "status")
 
 #: Columns of ``ESTIMATE`` that make ``Estimate.x``, ``Estimate.std`` and ``Estimate.nis``.
 X_COLUMNS = [ESTIMATE.index(name) for name in STATE_NAMES]
 STD_COLUMNS = [ESTIMATE.index(f"std_{name}") for name in STATE_NAMES]
 NIS_COLUMN = ESTIMATE.index("nis")
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """One filter's outputs at every communication point.
+
+    Attributes
+    ----------
+    x : (N, 6) phi, theta, psi (rad) and bias (rad/s).
+    std : (N, 6) one-sigma of ``x``.
+    nis : (N,) NIS of the last update.
+    status : (N,) ``status`` bits.
+    step_time : s, mean wall-clock time of one estimator ``doStep`` (FMU call included).
+    """
+
+    x: np.ndarray
+    std: np.ndarray
+    nis: np.ndarray
+    status: np.ndarray
+    step_time: float
 
 
 def estimate_from(values: np.ndarray, status: np.ndarray, step_time: float) -> Estimate:

@@ -24,36 +24,15 @@ from typing import Any
 import numpy as np
 
 from estimator import FILTERS
-from estimator.variables import FILTER_CODES, INPUTS, OUTPUTS
+from estimator.variables import FILTER_CODES
 from fmu_src.build import ROOT, build, is_stale
 from plant import OUTPUT_NAMES as PLANT_OUTPUTS
 
+from .estimator_io import SENSORS, Estimate, EstimatorIO
 from .fmu import Slave
 
-SENSORS = INPUTS
 TRUTH = tuple(name for name in PLANT_OUTPUTS if name not in SENSORS)
-ESTIMATE = tuple(name for name in OUTPUTS if name != "status")
 DIST = ROOT / "dist"
-
-
-@dataclass(frozen=True)
-class Estimate:
-    """One filter's outputs at every communication point.
-
-    Attributes
-    ----------
-    x : (N, 6) phi, theta, psi (rad) and bias (rad/s).
-    std : (N, 6) one-sigma of ``x``.
-    nis : (N,) NIS of the last update.
-    status : (N,) ``status`` bits.
-    step_time : s, mean wall-clock time of one estimator ``doStep`` (FMU call included).
-    """
-
-    x: np.ndarray
-    std: np.ndarray
-    nis: np.ndarray
-    status: np.ndarray
-    step_time: float
 
 
 @dataclass(frozen=True)
@@ -163,35 +142,27 @@ def _loop(config: CosimConfig, plant: Slave, estimators: dict[str, Slave],
     time = np.arange(n + 1) * h
     plant_out = plant.block(PLANT_OUTPUTS)
     outputs = np.empty((n + 1, len(PLANT_OUTPUTS)))
-    estimate = {name: np.empty((n + 1, len(ESTIMATE))) for name in estimators}
-    status = {name: np.empty(n + 1, dtype=np.int64) for name in estimators}
-    step_time = dict.fromkeys(estimators, 0.0)
-    inputs = {name: slave.block(SENSORS) for name, slave in estimators.items()}
-    results = {name: slave.block(ESTIMATE) for name, slave in estimators.items()}
-    status_of = {name: slave.block(["status"]) for name, slave in estimators.items()}
-    sensors = slice(0, len(SENSORS))
+    ios = {name: EstimatorIO(slave, n + 1) for name, slave in estimators.items()}
+    sensors = [PLANT_OUTPUTS.index(name) for name in SENSORS]
 
     plant.exit_initialization()
     outputs[0] = plant_out.get()
-    for name, slave in estimators.items():
-        inputs[name].set(outputs[0, sensors])
-        slave.exit_initialization()
+    for io in ios.values():
+        io.set_inputs(outputs[0, sensors])
+        io.slave.exit_initialization()
 
     start = clock.perf_counter()
     for k in progress(range(n + 1)):
         if k > 0:
             outputs[k] = plant_out.get()
-        for name in estimators:
-            estimate[name][k] = results[name].get()
-            status[name][k] = status_of[name].get()[0]
+        for io in ios.values():
+            io.record(k)
         if k == n:
             break
         t = k * h
-        for name, slave in estimators.items():
-            inputs[name].set(outputs[k, sensors])
-            tic = clock.perf_counter()
-            slave.do_step(t, h)
-            step_time[name] += clock.perf_counter() - tic
+        for io in ios.values():
+            io.set_inputs(outputs[k, sensors])
+            io.step(t, h)
         plant.do_step(t, h)
     wall = clock.perf_counter() - start
 
@@ -200,10 +171,6 @@ def _loop(config: CosimConfig, plant: Slave, estimators: dict[str, Slave],
         time=time,
         sensors=outputs[:, sensors].copy(),
         truth={name: columns[name].copy() for name in TRUTH},
-        estimates={
-            name: Estimate(x=e[:, :6].copy(), std=e[:, 6:12].copy(), nis=e[:, 12].copy(),
-                           status=status[name], step_time=step_time[name] / max(n, 1))
-            for name, e in estimate.items()
-        },
+        estimates={name: io.estimate() for name, io in ios.items()},
         wall_time=wall,
     )

@@ -37,9 +37,8 @@ from estimator.model import D
 from estimator.rotations import euler_from_dcm
 
 from .errors import InputError
-from .estimator_io import EstimatorIO
+from .estimator_io import SENSORS, Estimate, EstimatorIO
 from .fmu import Slave
-from .master import SENSORS, Estimate
 from .results import write_columns
 
 QUATERNION = ("quat_w", "quat_x", "quat_y", "quat_z")

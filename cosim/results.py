@@ -10,7 +10,8 @@ import numpy as np
 
 from estimator.metrics import attitude_error_angle, rmse, state_error
 
-from .master import ESTIMATE, SENSORS, TRUTH, Estimate, Run
+from .estimator_io import ESTIMATE, SENSORS, Estimate
+from .master import TRUTH, Run
 
 #: s, the start of a run left out of the statistics (initial convergence).
 WARMUP = 5.0

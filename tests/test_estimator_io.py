@@ -4,8 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from cosim.estimator_io import estimate_from
-from cosim.master import ESTIMATE
+from cosim.estimator_io import ESTIMATE, estimate_from
 from estimator import STATE_NAMES
 
 
