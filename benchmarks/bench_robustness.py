@@ -1,8 +1,11 @@
-"""Accuracy with and without the sensor tests (gating) of ``EstimatorParams``.
+"""Accuracy and consistency with and without the sensor supervision of ``EstimatorParams``.
 
-Part 1: Euler RMSE (deg, after a 5 s warm-up) of each filter on plant scenarios
-1 (square), 2 (aggressive) and 3 (hover in wind), over several seeds, with the
-default parameters ("gated") and with every test off (``supervision_disabled()``).
+Part 1: Euler RMSE (deg, after a 5 s warm-up), run-averaged NEES(6) and the
+fraction of angle errors inside 3 sigma of each filter on plant scenarios 1
+(square), 2 (aggressive) and 3 (hover in wind), over several seeds, with the
+default parameters ("default"), with every test and adaptation off
+(``supervision_disabled()``, "off") and with the heading-only magnetometer
+update ("heading").
 Part 2: a magnetic disturbance on data of the tests' truth generator: for 10 s
 the field is 50% stronger, or rotated 30 deg about the vertical or about east;
 heading error during and after it, and the largest total attitude error.
@@ -33,14 +36,15 @@ WARM_UP = 5.0
 
 
 def settings(filter_name: str) -> dict[str, EstimatorParams]:
-    gated = EstimatorParams(filter=filter_name)
-    return {"off": gated.supervision_disabled(), "gated": gated}
+    default = EstimatorParams(filter=filter_name)
+    return {"off": default.supervision_disabled(), "default": default,
+            "heading": default.replace(mag_heading_only=True, mag_gate=CHI2_999_1DOF)}
 
 
 def plant_table(filters: list[str], seeds: int, duration: float) -> None:
     print(f"Euler RMSE (deg) after {WARM_UP:g} s, {seeds} seeds x {duration:g} s, plant scenarios")
-    print(f"{'filter':6} {'scen':>4} {'gating':>6} {'phi':>7} {'theta':>7} {'psi':>7} "
-          f"{'total':>7} {'acc rej':>7} {'mag rej':>7}")
+    print(f"{'filter':6} {'scen':>4} {'setting':>7} {'phi':>7} {'theta':>7} {'psi':>7} "
+          f"{'total':>7} {'NEES':>7} {'in 3sd':>7} {'acc rej':>7} {'mag rej':>7}")
     records = {
         (s, k): simulate(PlantConfig(scenario=s, seed=k), duration)
         for s in (1, 2, 3) for k in range(seeds)
@@ -48,18 +52,23 @@ def plant_table(filters: list[str], seeds: int, duration: float) -> None:
     for name in filters:
         for scenario in (1, 2, 3):
             for label, params in settings(name).items():
-                sq, acc_rej, mag_rej = [], [], []
+                sq, nees, inside, acc_rej, mag_rej = [], [], [], [], []
                 for k in range(seeds):
                     rec = records[scenario, k]
-                    res = run_batch(params, rec.time, rec.gyro, rec.acc, rec.mag)
-                    err = np.degrees(euler_error(res.x, rec.euler))[rec.time > WARM_UP]
-                    sq.append(np.mean(err**2, axis=0))
+                    res = run_batch(params.replace(seed=k), rec.time, rec.gyro, rec.acc, rec.mag)
+                    late = rec.time > WARM_UP
+                    err = euler_error(res.x, rec.euler)[late]
+                    full = np.hstack([err, res.x[late, 3:] - rec.bias[late]])
+                    sq.append(np.mean(np.degrees(err) ** 2, axis=0))
+                    nees.append(np.mean(np.sum((full / res.std[late]) ** 2, axis=1)))
+                    inside.append(np.mean(np.abs(err) <= 3.0 * res.std[late, :3]))
                     acc_rej.append(np.mean(res.status & 1 > 0))
                     mag_rej.append(np.mean(res.status & 2 > 0))
                 rms = np.sqrt(np.mean(sq, axis=0))
-                print(f"{name:6} {scenario:>4} {label:>6} {rms[0]:7.3f} {rms[1]:7.3f} "
-                      f"{rms[2]:7.3f} {np.sqrt(np.sum(rms**2)):7.3f} "
-                      f"{np.mean(acc_rej):7.2f} {np.mean(mag_rej):7.2f}")
+                print(f"{name:6} {scenario:>4} {label:>7} {rms[0]:7.3f} {rms[1]:7.3f} "
+                      f"{rms[2]:7.3f} {np.sqrt(np.sum(rms**2)):7.3f} {np.mean(nees):7.1f} "
+                      f"{np.mean(inside):7.3f} {np.mean(acc_rej):7.2f} {np.mean(mag_rej):7.2f}",
+                      flush=True)
     print()
 
 
@@ -81,13 +90,10 @@ def disturbed(seed: int, kind: str, start: float = 10.0, length: float = 10.0):
 def magnetic_table(filters: list[str], seeds: int) -> None:
     print(f"Magnetic disturbance 10-20 s (truth generator, {seeds} seeds x 40 s): "
           "heading = psi error (deg)")
-    print(f"{'filter':6} {'disturbance':>12} {'gating':>9} {'max|psi| in':>11} "
+    print(f"{'filter':6} {'disturbance':>12} {'setting':>9} {'max|psi| in':>11} "
           f"{'max|psi| after':>14} {'rms psi after':>13} {'max att err':>11} {'mag rej in':>10}")
     for name in filters:
         variants = settings(name)
-        variants["heading"] = variants["gated"].replace(
-            mag_heading_only=True, mag_gate=CHI2_999_1DOF
-        )
         for kind in ("norm x1.5", "rot 30 vert", "rot 30 east"):
             for label, params in variants.items():
                 during, after, rms_after, att, rej = [], [], [], [], []

@@ -62,6 +62,8 @@ SINGULARITY_MARGIN = math.radians(5.0)
 #: s; correlation time of the gyro's relative rate error (``gyro_scale_error``): the
 #: rotation error it causes grows like a random walk over rotations of about this length.
 SCALE_ERROR_TIME = 0.5
+#: rad^2 per axis, the variance of a rotation angle uniform in (-pi, pi]: nothing known.
+UNKNOWN_ROTATION_VARIANCE = math.pi**2 / 3.0
 #: Fraction of ``gyro_range`` from which a gyro component counts as saturated.
 SATURATION = 0.99
 #: Version of the ``get_state`` layout.
@@ -370,13 +372,14 @@ class Estimator:
         ``T``, it adds ``(s |omega|)^2 T dt`` over a step ``dt``. A saturated
         sample (``saturated``) says only that the rate is beyond the full scale
         ``gyro_range`` = ``W``: the step's rotation is unknown by about
-        ``W dt``, which adds ``(W dt)^2``.
+        ``W dt``, which adds ``(W dt)^2``. Never more than
+        ``UNKNOWN_ROTATION_VARIANCE``: a rotation known not at all.
         """
         rate = float(np.linalg.norm(u - self.filter.mean[3:]))
         variance = (self.params.gyro_scale_error * rate) ** 2 * SCALE_ERROR_TIME * dt
         if self.saturated(u):
             variance += (self.params.gyro_range * dt) ** 2
-        return variance
+        return min(variance, UNKNOWN_ROTATION_VARIANCE)
 
     def saturated(self, u: np.ndarray) -> bool:
         """Whether a component of the gyro sample ``u`` (rad/s) is beyond 99 % of ``gyro_range``."""

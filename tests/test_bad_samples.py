@@ -279,7 +279,8 @@ def test_random_bad_sample_sequences(filter_name, events):
     assert np.all(status[zero_mag[:-1]] & Status.MAG_REJECTED)
     error = error_deg(result, truth)
     assert error[-50:].max() < 2.0
-    saturated = np.any(np.abs(gyro) >= 0.99 * EstimatorParams().gyro_range, axis=1)
+    finite = np.all(np.isfinite(gyro), axis=1)  # a non-finite sample is replaced, not used
+    saturated = finite & np.any(np.abs(gyro) >= 0.99 * EstimatorParams().gyro_range, axis=1)
     np.testing.assert_array_equal((status & Status.GYRO_SATURATED) > 0, saturated[:-1])
 
 
