@@ -2,11 +2,17 @@
 
 from __future__ import annotations
 
+import math
 import re
+import shutil
+import subprocess
 import zipfile
 
+import pytest
+
 from estimator import EstimatorParams
-from estimator.variables import BY_NAME, VARIABLES
+from estimator.variables import BY_NAME, PARAMETERS, VARIABLES
+from fmu_src.c_header import header
 
 #: The value references of AttitudeEstimator 0.1 (main before the table), in order 0..57.
 RELEASED = (
@@ -45,3 +51,33 @@ def test_model_description_is_the_table(fmus):
         assert f'causality="{v.causality}"' in block.group(0)
         if v.unit:
             assert f'unit="{v.unit}"' in block.group(0), v.name
+
+
+@pytest.mark.skipif(shutil.which("gcc") is None, reason="no C compiler (gcc) on this machine")
+def test_c_header_compiles_and_carries_the_table(tmp_path):
+    """The generated header, compiled with -std=c99 -Wall -Wextra -Werror, prints the table."""
+    (tmp_path / "ae_variables.h").write_text(header())
+    source = tmp_path / "main.c"
+    source.write_text(
+        '#include <stdio.h>\n#include "ae_variables.h"\n'
+        "int main(void) {\n"
+        "    unsigned int i;\n"
+        "    for (i = 0; i < AE_N_PARAMETERS; ++i)\n"
+        '        printf("%s %u %.17g %.17g %.17g %d %d\\n", AE_PARAMETERS[i].name,\n'
+        "               AE_PARAMETERS[i].vr, AE_PARAMETERS[i].start, AE_PARAMETERS[i].low,\n"
+        "               AE_PARAMETERS[i].high, AE_PARAMETERS[i].low_open,\n"
+        "               AE_PARAMETERS[i].high_open);\n"
+        '    printf("status %u\\n", AE_VR_STATUS);\n'
+        "    return 0;\n}\n")
+    program = tmp_path / "main"
+    subprocess.run(["gcc", "-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", str(source),
+                    "-o", str(program)], check=True)
+    lines = subprocess.run([str(program)], check=True, capture_output=True,
+                           text=True).stdout.splitlines()
+    assert lines[-1] == f"status {BY_NAME['status'].vr}"
+    for line, v in zip(lines[:-1], PARAMETERS, strict=True):
+        name, vr, start, low, high, low_open, high_open = line.split()
+        assert (name, int(vr), float(start)) == (v.name, v.vr, float(v.start))
+        assert float(low) == (-math.inf if v.low is None else v.low)
+        assert float(high) == (math.inf if v.high is None else v.high)
+        assert (int(low_open), int(high_open)) == (v.low_open, v.high_open)
