@@ -9,10 +9,12 @@ import subprocess
 import zipfile
 
 import pytest
+from fmpy import read_model_description
 
 from estimator import EstimatorParams
 from estimator.variables import BY_NAME, PARAMETERS, VARIABLES
 from fmu_src.c_header import header
+from fmu_src.model_description import model_description
 
 #: The value references of AttitudeEstimator 0.1 (main before the table), in order 0..57.
 RELEASED = (
@@ -81,3 +83,37 @@ def test_c_header_compiles_and_carries_the_table(tmp_path):
         assert float(low) == (-math.inf if v.low is None else v.low)
         assert float(high) == (math.inf if v.high is None else v.high)
         assert (int(low_open), int(high_open)) == (v.low_open, v.high_open)
+
+
+def test_generated_model_description_matches_the_fmu(fmus, tmp_path):
+    """The table's own model description and AttitudeEstimator.fmu's, variable by variable."""
+    (tmp_path / "modelDescription.xml").write_bytes(
+        model_description("AttitudeEstimatorNative", "{00000000-0000-0000-0000-000000000000}",
+                          "attitude estimator"))
+    generated = read_model_description(str(tmp_path), validate=True)
+    built = read_model_description(str(fmus["AttitudeEstimator"]))
+    keys = ("name", "valueReference", "type", "causality", "variability", "unit",
+            "description", "min", "max")
+    assert ([[getattr(v, k) for k in keys] for v in generated.modelVariables]
+            == [[getattr(v, k) for k in keys] for v in built.modelVariables])
+    def value(v):  # the start as a number: "0" and "0.0", "true" and "1" are the same value
+        return {"true": 1.0, "false": 0.0}.get(v.start, None) if v.type == "Boolean" else \
+            float(v.start)
+
+    for mine, theirs in zip(generated.modelVariables, built.modelVariables, strict=True):
+        if mine.causality != "output":
+            # pythonfmu writes 16 significant digits (0.1745329251994329 for 10 deg in
+            # rad), the table's repr 17: equal to the last bit but one.
+            assert math.isclose(value(mine), value(theirs), rel_tol=1e-15), mine.name
+    def unknowns(description, kind):
+        return [(u.variable.name, [d.name for d in u.dependencies or []])
+                for u in getattr(description, kind)]
+
+    def units(description):
+        base = ("kg", "m", "s", "A", "K", "mol", "cd", "rad", "factor", "offset")
+        return {u.name: u.baseUnit and tuple(getattr(u.baseUnit, k) for k in base)
+                for u in description.unitDefinitions}
+
+    for kind in ("outputs", "initialUnknowns"):
+        assert unknowns(generated, kind) == unknowns(built, kind)
+    assert units(generated) == units(built)
