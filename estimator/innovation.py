@@ -52,11 +52,6 @@ class Innovation:
         """Kalman gain ``K = Pxy S^-1`` (solved, not inverted)."""
         return self._solved[:, :-1].T
 
-    def nis_with(self, R: np.ndarray) -> float:
-        """The NIS had the measurement noise been ``R`` instead of ``self.R``."""
-        nu = self.nu
-        return float(nu @ np.linalg.solve(self.S - self.R + R, nu))
-
     def inflated(self, factor: float) -> Innovation:
         """The same innovation with the measurement noise scaled by ``factor`` (>= 1).
 

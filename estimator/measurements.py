@@ -48,17 +48,11 @@ class Gravity:
 
 @dataclass(frozen=True)
 class FieldDirection:
-    """Magnetic field direction (body axes, unit length) for the reference ``n`` (ENU).
-
-    ``R`` is the information-equivalent covariance of a correlated error (what
-    the update uses); ``R_gate`` the covariance of one sample's error, which
-    the chi-square gate tests against (None: ``R``).
-    """
+    """Magnetic field direction (body axes, unit length) for the reference ``n`` (ENU)."""
 
     y: np.ndarray
     R: np.ndarray
     n: np.ndarray
-    R_gate: np.ndarray | None = None
     name = "mag"
 
     def h(self, x: np.ndarray) -> np.ndarray:

@@ -319,9 +319,7 @@ class Estimator:
         of the update made (0 if rejected) and the gate's status bits.
         """
         innovation: Innovation = self.filter.innovation(measurement)
-        R_gate = getattr(measurement, "R_gate", None)
-        nis = innovation.nis if R_gate is None else innovation.nis_with(R_gate)
-        decision: Decision = supervisor.gate(nis, dt)
+        decision: Decision = supervisor.gate(innovation.nis, dt)
         above = bool(decision.status & (Status.ACC_GATED | Status.MAG_GATED
                                         | Status.GATE_TIMEOUT))
         if not decision.use:

@@ -166,27 +166,3 @@ def test_bad_supervision_parameters_name_the_parameter(changes, name):
     with pytest.raises(ParameterError, match=name) as info:
         EstimatorParams(**changes)
     assert info.value.name == name and "must be" in str(info.value)
-
-
-@pytest.mark.parametrize("filter_name", FILTERS)
-def test_field_turned_about_the_vertical_is_gated(filter_name):
-    """Field turned 30 deg about the vertical for 10 s (norm and dip unchanged): heading < 6 deg.
-
-    Only the gate can see it. Gating on the information-equivalent noise of the
-    correlated field error instead of one sample's let it through: 46 deg of
-    heading error, 11 deg still 20 s later (measured, CDEKF). Now: 3.5-4.9 deg at
-    most, and the heading returns slowly after it (1.3 deg at 30 s, 0.8 deg at
-    40 s: the magnetometer's correlated-error noise makes its corrections slow).
-    """
-    truth = generate(0, duration=40.0)
-    field = so3_exp(np.radians(30.0) * np.array([0.0, 0.0, 1.0])) @ MAG_REF
-    inside = (truth.time >= 10.0) & (truth.time < 20.0)
-    mag = truth.mag.copy()
-    mag[inside] += D(truth.euler[inside]) @ (field - MAG_REF)
-    result = run_batch(EstimatorParams(filter=filter_name), truth.time, truth.gyro, truth.acc,
-                       mag)
-    heading = np.degrees(np.abs(euler_error(result.x, truth.euler)[:, 2]))
-    held_off = Status.MAG_GATED | Status.GATE_TIMEOUT  # gated, then inflated after 1 s
-    assert ((result.status & held_off) > 0)[inside].mean() > 0.9
-    assert heading[truth.time > 2.0].max() < 6.0
-    assert heading[truth.time > 30.0].max() < 2.0

@@ -151,19 +151,16 @@ class MagnetometerSupervisor:
         status, inflation = self._disturbance(norm, dip, direction, estimate, rate, dt)
         if status & Status.MAG_REJECTED:
             return None, status
-        white = (p.mag_noise_std / s.reference.norm) ** 2
-        field_error = self._field_error_variance(norm, dt)
-        variance = inflation * (white + field_error * white_equivalent(p.mag_correlation_time,
-                                                                       dt))
+        variance = inflation * (
+            (p.mag_noise_std / s.reference.norm) ** 2
+            + self._field_error_variance(norm, dt) * white_equivalent(p.mag_correlation_time,
+                                                                          dt))
         if p.mag_heading_only:
             heading = Heading.from_direction(direction, up, s.reference.n, variance)
             if heading is None:
                 return None, status | Status.MAG_REJECTED | Status.MAG_NO_REFERENCE
             return heading, status
-        # The gate asks whether this one sample is off by more than a sample's error:
-        # the correlation factor would let a lasting 30 deg disturbance pass it.
-        return FieldDirection(y=direction, R=variance * np.eye(3), n=s.reference.n,
-                              R_gate=inflation * (white + field_error) * np.eye(3)), status
+        return FieldDirection(y=direction, R=variance * np.eye(3), n=s.reference.n), status
 
     def _field_error_variance(self, norm: float, dt: float) -> float:
         """``sigma_f^2`` (rad^2): at least ``mag_field_error^2``, or what the norm says."""
