@@ -12,8 +12,9 @@ gyro interpolation), so the comparison shows what our step costs relative to
 a well-known implementation. Our filters run through
 ``estimator.Estimator.step`` (the FMU's code path).
 
-Two variants of ours say where the accuracy difference comes from: "gates
-off" (``EstimatorParams.gating_disabled()``) and "no interpolation" (the
+Two variants of ours say where the accuracy difference comes from:
+"supervision off" (``EstimatorParams.supervision_disabled()``: the plain filter
+of ``PROBLEM.md``) and "no interpolation" (the
 previous step's rotation is not corrected from the held gyro sample to the
 linearly interpolated one, i.e. a plain zero-order hold, as the baselines);
 "neither" has both off.
@@ -52,16 +53,17 @@ def _model() -> AttitudeModel:
 
 
 def ours(
-    name: str, u: np.ndarray, *, gates: bool = True, interpolate: bool = True
+    name: str, u: np.ndarray, *, supervised: bool = True, interpolate: bool = True
 ) -> tuple[float, np.ndarray]:
     params = EstimatorParams(filter=name, init_from_data=False, attitude0=(0.1, -0.05, 0.3),
                              bias0=(0.0, 0.0, 0.0))
-    estimator = Estimator(params if gates else params.gating_disabled())
+    estimator = Estimator(params if supervised else params.supervision_disabled())
     if not interpolate:
         # Zero-order hold: drop the correction of the previous step's rotation
         # (the ``rotation`` argument of ``predict``, see ``estimator/online.py``).
         predict = estimator.filter.predict
-        estimator.filter.predict = lambda u, dt, rotation=None: predict(u, dt, None)
+        estimator.filter.predict = (lambda u, dt, rotation=None, rotation_variance=0.0:
+                                    predict(u, dt, None, rotation_variance))
     estimator.initialize(u[0, 3:6], u[0, 6:9])
     x = np.empty((len(u), 6))
     start = time.perf_counter()
@@ -133,9 +135,9 @@ def main() -> None:
     truth_next = truth.euler[1:]
     runs = {
         "CDEKF (ours)": lambda: ours("ekf", u),
-        "CDEKF (ours, gates off)": lambda: ours("ekf", u, gates=False),
+        "CDEKF (ours, supervision off)": lambda: ours("ekf", u, supervised=False),
         "CDEKF (ours, no interpolation)": lambda: ours("ekf", u, interpolate=False),
-        "CDEKF (ours, neither)": lambda: ours("ekf", u, gates=False, interpolate=False),
+        "CDEKF (ours, neither)": lambda: ours("ekf", u, supervised=False, interpolate=False),
         "filterpy EKF": lambda: filterpy_ekf(u),
         "CDUKF (ours)": lambda: ours("ukf", u),
         "CDUKF (ours, no interpolation)": lambda: ours("ukf", u, interpolate=False),
