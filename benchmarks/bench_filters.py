@@ -81,6 +81,11 @@ class _HeldRateEKF(ExtendedKalmanFilter):
         self.x = x_new.reshape(6, 1)
 
 
+def _y(model: AttitudeModel, acc: np.ndarray, mag: np.ndarray) -> np.ndarray:
+    """The six-row measurement of ``PROBLEM.md`` (7): ``[acc / g; mag / |m_g|]``."""
+    return np.concatenate([acc / model.g, mag / model.m_norm])
+
+
 def filterpy_ekf(u: np.ndarray) -> tuple[float, np.ndarray]:
     model = _model()
     ekf = _HeldRateEKF(dim_x=6, dim_z=6)
@@ -93,7 +98,7 @@ def filterpy_ekf(u: np.ndarray) -> tuple[float, np.ndarray]:
     h = lambda s: model.h(s.ravel()).reshape(6, 1)  # noqa: E731
     start = time.perf_counter()
     for k, row in enumerate(u):
-        ekf.update(model.measurement(row[3:6], row[6:9]).reshape(6, 1), H, h)
+        ekf.update(_y(model, row[3:6], row[6:9]).reshape(6, 1), H, h)
         _HeldRateEKF.predict_x(ekf, row[:3])
         ekf.P = ekf.F @ ekf.P @ ekf.F.T + ekf.Q
         x[k] = ekf.x.ravel()
@@ -117,7 +122,7 @@ def filterpy_ukf(u: np.ndarray) -> tuple[float, np.ndarray]:
     x = np.empty((len(u), 6))
     start = time.perf_counter()
     for k, row in enumerate(u):
-        ukf.update(model.measurement(row[3:6], row[6:9]))
+        ukf.update(_y(model, row[3:6], row[6:9]))
         # Q with A at the propagated mean, as the CDUKF does (one mean, no Jacobian).
         ukf.Q = model.discrete_noise(A(_held_rate_mean(ukf.x, DT, row[:3])[:3]), DT)
         ukf.predict(gyro=row[:3])
