@@ -7,7 +7,8 @@ figures as parameters and every other parameter at its default, and VQF
 on the same samples. Prints BROAD's total / inclination / heading RMSE (deg)
 per trial, the ratio to VQF, and the fraction of roll and pitch errors inside
 their reported 3 sigma. ``--ablation`` repeats the CDEKF with each supervision
-mechanism off in turn.
+mechanism off in turn; ``--replay-defaults`` runs with what ``attitude-fmu
+replay FILE`` uses instead (every default, the field from the data).
 """
 
 from __future__ import annotations
@@ -63,7 +64,9 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--filters", default="ekf,ukf,enkf")
     parser.add_argument("--ablation", action="store_true")
+    parser.add_argument("--replay-defaults", action="store_true")
     args = parser.parse_args()
+    base = {"mag_ref_from_data": True} if args.replay_defaults else SENSOR
     files = sorted(BROAD.glob("*.hdf5"))
     if not files:
         print(f"no BROAD trials in {BROAD}")
@@ -76,7 +79,7 @@ def main() -> int:
                      for label, changes in ABLATION.items()})
     print(f"VQF: {' '.join(f'{v:.2f}' for v in vqf)}  mean {np.mean(vqf):.2f} deg")
     for label, changes in runs.items():
-        params = EstimatorParams(**{**SENSOR, **changes})
+        params = EstimatorParams(**{**base, **changes})
         totals, ratios = [], []
         for f, recording, v in zip(files, recordings, vqf, strict=True):
             errors, inside = score(params, recording)
