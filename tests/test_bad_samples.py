@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from truth import generate
 
@@ -224,6 +224,9 @@ SHORT = generate(6, duration=9.0)
 BAD_START, BAD_END = 200, 500  # bad samples only over 2-5 s, then 4 s of clean data
 
 
+# A NaN right after a saturated sample: its stand-in is that saturated sample (found by CI).
+@example(filter_name="ekf", events=[(200, "gyro_sat", 0, np.nan, 1),
+                                    (201, "gyro_nan", 0, np.nan, 1)])
 @settings(max_examples=25, deadline=None)
 @given(
     filter_name=st.sampled_from(FILTERS),
@@ -279,8 +282,11 @@ def test_random_bad_sample_sequences(filter_name, events):
     assert np.all(status[zero_mag[:-1]] & Status.MAG_REJECTED)
     error = error_deg(result, truth)
     assert error[-50:].max() < 2.0
-    finite = np.all(np.isfinite(gyro), axis=1)  # a non-finite sample is replaced, not used
-    saturated = finite & np.any(np.abs(gyro) >= 0.99 * EstimatorParams().gyro_range, axis=1)
+    used = gyro.copy()  # a non-finite sample is replaced by the previous one, as the estimator
+    for k in range(1, n):  # does (sample 0 is finite here)
+        if not np.all(np.isfinite(used[k])):
+            used[k] = used[k - 1]
+    saturated = np.any(np.abs(used) >= 0.99 * EstimatorParams().gyro_range, axis=1)
     np.testing.assert_array_equal((status & Status.GYRO_SATURATED) > 0, saturated[:-1])
 
 
