@@ -21,8 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .model import E3, B, D
-from .rotations import skew
+from .model import E3, B, D, direction_and_jacobian
 
 
 @dataclass(frozen=True)
@@ -38,12 +37,8 @@ class Gravity:
         return D(np.asarray(x, dtype=float)[..., :3])[..., :, 2]
 
     def h_and_H(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``h`` and ``dh/dx = [[e3_b]x B(alpha), 0]``: ``d(D r)/d alpha_i = (D r) x b_i``."""
-        alpha = np.asarray(x, dtype=float)[:3]
-        up = D(alpha)[:, 2]
-        H = np.zeros((3, 6))
-        H[:, :3] = skew(up) @ B(alpha)
-        return up, H
+        """``h`` and ``dh/dx = [[D e3]x B(alpha), 0]`` (``model.direction_and_jacobian``)."""
+        return direction_and_jacobian(x, E3)
 
 
 @dataclass(frozen=True)
@@ -60,12 +55,8 @@ class FieldDirection:
         return D(np.asarray(x, dtype=float)[..., :3]) @ self.n
 
     def h_and_H(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``h`` and ``dh/dx = [[D n]x B(alpha), 0]``."""
-        alpha = np.asarray(x, dtype=float)[:3]
-        field = D(alpha) @ self.n
-        H = np.zeros((3, 6))
-        H[:, :3] = skew(field) @ B(alpha)
-        return field, H
+        """``h`` and ``dh/dx = [[D n]x B(alpha), 0]`` (``model.direction_and_jacobian``)."""
+        return direction_and_jacobian(x, self.n)
 
 
 @dataclass(frozen=True)

@@ -22,7 +22,7 @@ code serves the EKF mean, the UKF sigma points and the EnKF members.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -150,19 +150,25 @@ def h(x: np.ndarray, n: np.ndarray) -> np.ndarray:
     return np.concatenate([Dm[..., :, 2], Dm @ np.asarray(n, dtype=float)], axis=-1)
 
 
-def measurement_and_jacobian(x: np.ndarray, n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``h(x)`` and ``H = dh/dx = [[ [D e3]x B, 0 ], [ [D n]x B, 0 ]]``.
+def direction_and_jacobian(x: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A ground-fixed unit vector ``r`` in body axes, ``D(alpha) r``, and its ``dx`` Jacobian.
 
-    From ``d(D r)/d alpha_i = (D r) x b_i`` with ``b_i`` the columns of ``B``.
+    ``[[D r]x B(alpha), 0]`` (3 x 6), from ``d(D r)/d alpha_i = (D r) x b_i`` with
+    ``b_i`` the columns of ``B``; for one state or a stack.
     """
     x = np.asarray(x, dtype=float)
     alpha = x[..., :3]
-    Dm, Bm = D(alpha), B(alpha)
-    up, field_dir = Dm[..., :, 2], Dm @ np.asarray(n)
-    Hm = np.zeros(x.shape[:-1] + (6, 6))
-    Hm[..., :3, :3] = skew(up) @ Bm
-    Hm[..., 3:, :3] = skew(field_dir) @ Bm
-    return np.concatenate([up, field_dir], axis=-1), Hm
+    v = D(alpha) @ np.asarray(r, dtype=float)
+    Hm = np.zeros(x.shape[:-1] + (3, 6))
+    Hm[..., :3] = skew(v) @ B(alpha)
+    return v, Hm
+
+
+def measurement_and_jacobian(x: np.ndarray, n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``h(x)`` and ``H = dh/dx = [[ [D e3]x B, 0 ], [ [D n]x B, 0 ]]``: the rows of (7)."""
+    up, H_up = direction_and_jacobian(x, E3)
+    field_dir, H_field = direction_and_jacobian(x, n)
+    return np.concatenate([up, field_dir], axis=-1), np.concatenate([H_up, H_field], axis=-2)
 
 
 def H(x: np.ndarray, n: np.ndarray) -> np.ndarray:
@@ -214,10 +220,6 @@ class AttitudeModel:
         object.__setattr__(
             self, "R", R(self.acc_noise_std, self.mag_noise_std, self.g, m_norm)
         )
-
-    def with_reference(self, mag_ref: np.ndarray) -> AttitudeModel:
-        """The same model with another local field ``m_g`` (ENU, magnetometer unit)."""
-        return replace(self, mag_ref=tuple(float(v) for v in mag_ref))
 
     def h(self, x: np.ndarray) -> np.ndarray:
         """``h(x)`` with this model's reference direction ``n``."""
