@@ -243,7 +243,8 @@ class Estimator:
                                               mag if mag_ok else None, dt,
                                               gyro_ok=not status & Status.INPUT_NOT_FINITE)
             status |= update_status
-        self._predict(u, dt, correct_previous=not status & Status.REINITIALIZED)
+        self._predict(u, dt, correct_previous=not status & Status.REINITIALIZED,
+                      saturated=saturated)
         self._set_output(nis, status)
         return self.output
 
@@ -344,40 +345,44 @@ class Estimator:
         self.state.needs_realignment = False
         return Status.REINITIALIZED
 
-    def _predict(self, u: np.ndarray, dt: float, correct_previous: bool) -> None:
-        """Propagate to ``t + dt`` (see the module docstring), and the frames that follow it."""
+    def _predict(self, u: np.ndarray, dt: float, correct_previous: bool,
+                 saturated: bool) -> None:
+        """Propagate to ``t + dt`` (see the module docstring), and the frames that follow it.
+
+        ``saturated``: whether ``u`` is a saturated sample (``saturated()``).
+        """
         s = self.state
         rotation = None
         if s.have_previous and correct_previous:
             rotation = -(0.5 * (u + s.previous_gyro) - s.held_rate) * s.previous_dt
-        variance = self.rate_error_variance(u, dt)
+        variance = self.rate_error_variance(u, dt, saturated)
         self.filter.predict(u, dt, rotation, variance)
         s.forecast_variance = self.forecast_variance(u, dt)
         body_rotation = so3_exp(-(u - self.filter.mean[3:]) * dt)
         if rotation is not None:
             body_rotation = body_rotation @ so3_exp(rotation)
-        if self.saturated(u):  # the gyro-propagated frame took an unknown rotation
+        if saturated:  # the gyro-propagated frame took an unknown rotation
             self.accelerometer.restart()
         else:
             self.accelerometer.advance(body_rotation)
         s.previous_gyro, s.previous_dt, s.held_rate = u.copy(), dt, u.copy()
         s.have_previous = True
 
-    def rate_error_variance(self, u: np.ndarray, dt: float) -> float:
+    def rate_error_variance(self, u: np.ndarray, dt: float, saturated: bool) -> float:
         r"""Body-rotation error variance (rad^2 per axis) of the step from the gyro's rate error.
 
         The white gyro noise of ``PROBLEM.md`` does not describe the gyro's
         relative rate error ``gyro_scale_error`` = ``s`` (scale factor, axis
         misalignment); correlated over rotations of about ``SCALE_ERROR_TIME`` =
         ``T``, it adds ``(s |omega|)^2 T dt`` over a step ``dt``. A saturated
-        sample (``saturated``) says only that the rate is beyond the full scale
+        sample (``saturated()``) says only that the rate is beyond the full scale
         ``gyro_range`` = ``W``: the step's rotation is unknown by about
         ``W dt``, which adds ``(W dt)^2``. Never more than
         ``UNKNOWN_ROTATION_VARIANCE``: a rotation known not at all.
         """
         rate = float(np.linalg.norm(u - self.filter.mean[3:]))
         variance = (self.params.gyro_scale_error * rate) ** 2 * SCALE_ERROR_TIME * dt
-        if self.saturated(u):
+        if saturated:
             variance += (self.params.gyro_range * dt) ** 2
         return min(variance, UNKNOWN_ROTATION_VARIANCE)
 
