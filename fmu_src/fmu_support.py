@@ -59,6 +59,14 @@ class _UnitReal(Real):
         return node
 
 
+def fmi_variability(causality: str, type_name: str) -> str:
+    """The FMI variability of our variables: parameters fixed, Real inputs and outputs
+    continuous, Integer and Boolean ones discrete (pythonfmu 0.7.0 needs those two)."""
+    if causality == "parameter":
+        return "fixed"
+    return "continuous" if type_name == "Real" else "discrete"
+
+
 def logged(method):
     """Log any exception of an FMI callback with its traceback, then re-raise it."""
 
@@ -95,22 +103,21 @@ class DocumentedSlave(Fmi2Slave):
         """
         value = getattr(self, name)
         causality = _CAUSALITY[kind]
-        discrete_or_fixed = (Fmi2Variability.fixed if kind == "parameter"
-                             else Fmi2Variability.discrete)
-        if isinstance(value, bool):
+        type_name = ("Boolean" if isinstance(value, bool)
+                     else "Integer" if isinstance(value, int) else "Real")
+        variability = Fmi2Variability[fmi_variability(kind, type_name)]
+        if type_name == "Boolean":
             variable = Boolean(name, causality=causality, description=description,
-                               variability=discrete_or_fixed)
-        elif isinstance(value, int):
+                               variability=variability)
+        elif type_name == "Integer":
             variable = Integer(name, causality=causality, description=description,
-                               variability=discrete_or_fixed)
+                               variability=variability)
         else:
             if unit not in UNITS:
                 raise ValueError(
                     f"variable {name}: unit must be one of {list(UNITS)}, got {unit!r}"
                 )
             self._units_used.add(unit)
-            variability = (Fmi2Variability.fixed if kind == "parameter"
-                           else Fmi2Variability.continuous)
             variable = _UnitReal(name, unit, causality=causality, description=description,
                                  variability=variability)
         self.register_variable(variable)

@@ -15,7 +15,7 @@ from xml.etree.ElementTree import Element, SubElement, indent, tostring
 
 from estimator.variables import VARIABLES, Variable
 
-from .fmu_support import UNITS
+from .fmu_support import UNITS, fmi_variability
 
 CAPABILITIES = {
     "canHandleVariableCommunicationStepSize": "true",
@@ -23,12 +23,6 @@ CAPABILITIES = {
     "canSerializeFMUstate": "true",
     "canNotUseMemoryManagementFunctions": "true",
 }
-
-
-def _variability(v: Variable) -> str:
-    if v.causality == "parameter":
-        return "fixed"
-    return "continuous" if v.type == "Real" else "discrete"
 
 
 def _text(v: Variable, value: float | int | bool) -> str:
@@ -53,7 +47,7 @@ def model_description(model_identifier: str, guid: str, description: str) -> byt
     for v in ordered:
         node = SubElement(variables, "ScalarVariable", name=v.name, valueReference=str(v.vr),
                           description=v.description, causality=v.causality,
-                          variability=_variability(v))
+                          variability=fmi_variability(v.causality, v.type))
         attributes = {"start": _text(v, v.start)} if v.causality != "output" else {}
         if v.unit:
             attributes["unit"] = v.unit
