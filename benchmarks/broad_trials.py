@@ -8,12 +8,14 @@ on the same samples. Prints BROAD's total / inclination / heading RMSE (deg)
 per trial, the ratio to VQF, and the fraction of roll and pitch errors inside
 their reported 3 sigma. ``--ablation`` repeats the CDEKF with each supervision
 mechanism off in turn; ``--replay-defaults`` runs with what ``attitude-fmu
-replay FILE`` uses instead (every default, the field from the data).
+replay FILE`` uses instead (every default, the field from the data);
+``--set NAME=VALUE`` (repeatable) changes one parameter of every run.
 """
 
 from __future__ import annotations
 
 import argparse
+import ast
 import sys
 from pathlib import Path
 
@@ -65,8 +67,13 @@ def main() -> int:
     parser.add_argument("--filters", default="ekf,ukf,enkf")
     parser.add_argument("--ablation", action="store_true")
     parser.add_argument("--replay-defaults", action="store_true")
+    parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                        help="override one parameter for every run (Python literal)")
     args = parser.parse_args()
-    base = {"mag_ref_from_data": True} if args.replay_defaults else SENSOR
+    base = {"mag_ref_from_data": True} if args.replay_defaults else dict(SENSOR)
+    for item in args.set:
+        name, _, value = item.partition("=")
+        base[name] = ast.literal_eval(value)
     files = sorted(BROAD.glob("*.hdf5"))
     if not files:
         print(f"no BROAD trials in {BROAD}")

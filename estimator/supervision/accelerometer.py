@@ -24,14 +24,23 @@ keep that out, each switched by its parameter:
    is the acceleration variance ``sigma_a^2`` per axis. (Taking the force to
    the estimated ground axes instead lets a filter converging from a large
    error read its own corrections as acceleration and slow itself down: a
-   CDUKF from 20 deg needed minutes.) Acceleration is correlated over
-   ``acc_correlation_time`` = ``tau_a``, so one sample carries far less
-   information than white noise of the same size: a process of variance
-   ``sigma_a^2`` and correlation time ``tau_a`` has the low-frequency spectral
-   density of white noise of variance ``2 tau_a / dt sigma_a^2`` per sample of
-   period ``dt``, and that is what is added:
+   CDUKF from 20 deg needed minutes.)
 
-   .. math:: R = \frac{\sigma_w^2 + (2\tau_a/dt)\,\sigma_a^2}{g^2} I_3
+   The witnesses see the *filtered* force, whose error is correlated far
+   longer than the acceleration itself: an acceleration of correlation time
+   ``tau_a`` = ``acc_correlation_time`` has, after the low-pass of memory
+   ``T_lp``, the correlation time ``tau_c`` of
+   ``averaging.lowpassed_correlation_time`` (``T_lp`` for short
+   accelerations, ``tau_a`` for long ones). One filtered sample therefore
+   carries far less information than white noise of its size: a process of
+   variance ``sigma_a^2`` and correlation time ``tau_c`` has the
+   low-frequency spectral density of white noise of variance
+   ``(2 tau_c / dt) sigma_a^2`` per sample of period ``dt``
+   (``averaging.white_equivalent``), and that is what is added. (With
+   ``tau_a`` in place of ``tau_c`` the plant's run-averaged NEES(6) was 17 on
+   scenario 1, where about 6 is honest; with ``tau_c`` it is 7.)
+
+   .. math:: R = \frac{\sigma_w^2 + (2\tau_c/dt)\,\sigma_a^2}{g^2} I_3
 
 3. **Tests** before use: the norm test (``acc_norm_tolerance``, off by default)
    and the chi-square gate (``acc_gate``, ``gate.py``).
@@ -49,7 +58,12 @@ from ..measurements import Gravity
 from ..params import EstimatorParams
 from ..records import array_field
 from ..status import Status
-from .averaging import average_step, lowpass_step, white_equivalent
+from .averaging import (
+    average_step,
+    lowpass_step,
+    lowpassed_correlation_time,
+    white_equivalent,
+)
 from .gate import Decision, GateState, chi_square_gate
 
 MEAN_TIME = 10.0
@@ -97,23 +111,28 @@ class AccelerometerSupervisor:
         if 0 < p.acc_norm_tolerance < abs(float(np.linalg.norm(acc)) - p.g):
             return None, Status.ACC_REJECTED | Status.ACC_NORM
         first = not self.state.started
-        force = self._filtered(acc, dt, estimate.covariance)
+        memory = self._memory(p.acc_lowpass_time, dt, estimate.covariance)
+        force = self._filtered(acc, dt, memory)
         variance = p.acc_noise_std**2
         if p.acc_adapt_time > 0:
+            correlation_time = lowpassed_correlation_time(p.acc_correlation_time, memory)
             variance += self._acceleration_variance(force, dt, estimate, first) * \
-                white_equivalent(p.acc_correlation_time, dt)
+                white_equivalent(correlation_time, dt)
         return Gravity(y=force / p.g, R=(variance / p.g**2) * np.eye(3)), Status(0)
 
-    def _filtered(self, acc: np.ndarray, dt: float, P: np.ndarray) -> np.ndarray:
-        """The specific force low-passed in the gyro-propagated frame, in body axes."""
-        s, tau = self.state, self.params.acc_lowpass_time
+    def _filtered(self, acc: np.ndarray, dt: float, memory: float) -> np.ndarray:
+        """The specific force low-passed over ``memory`` (s) in the gyro-propagated frame.
+
+        Returned in body axes; ``memory`` 0 returns ``acc`` itself.
+        """
+        s = self.state
         in_frame = s.frame.T @ acc
         if not s.started:
             s.stages[:] = in_frame
             s.started = True
-        if tau <= 0:
+        if memory <= 0:
             return acc
-        return s.frame @ lowpass_step(s.stages, in_frame, self._memory(tau, dt, P), dt)
+        return s.frame @ lowpass_step(s.stages, in_frame, memory, dt)
 
     def _memory(self, tau: float, dt: float, P: np.ndarray) -> float:
         r"""A memory in the gyro-propagated frame (s): ``tau``, shorter while the bias is uncertain.

@@ -41,3 +41,25 @@ def white_equivalent(tau: float, dt: float) -> float:
     sample. Never below 1 (an error is at least as large as itself).
     """
     return max(1.0, 2.0 * tau / dt)
+
+
+def lowpassed_correlation_time(tau: float, tau_lowpass: float) -> float:
+    r"""Correlation time (s) of a first-order Markov process after ``lowpass_step``.
+
+    A process of correlation time ``tau`` (autocorrelation ``e^{-|t|/tau}``)
+    passed through the low-pass of time constant ``tau_lowpass`` (two stages
+    of ``T = tau_lowpass / 2``, unit gain at zero frequency) keeps its
+    low-frequency spectral density ``2 tau sigma^2`` but loses variance: the
+    output's is ``sigma^2 tau (T + 2 tau) / (2 (T + tau)^2)``. The correlation
+    time that gives the same density from the output's variance is therefore
+
+    .. math:: \tau_c = \frac{2 (T + \tau)^2}{T + 2\tau}
+
+    (``tau`` itself without the low-pass, ``tau_lowpass`` for white noise).
+    The white-equivalent variance of the filtered signal's error is
+    ``white_equivalent(tau_c, dt)`` times its variance.
+    """
+    T = tau_lowpass / 2.0
+    if T + tau <= 0:
+        return 0.0
+    return 2.0 * (T + tau) ** 2 / (T + 2.0 * tau)
