@@ -67,7 +67,7 @@ UNKNOWN_ROTATION_VARIANCE = math.pi**2 / 3.0
 #: Fraction of ``gyro_range`` from which a gyro component counts as saturated.
 SATURATION = 0.99
 #: Version of the ``get_state`` layout.
-STATE_VERSION = 2
+STATE_VERSION = 3
 
 
 @dataclass(frozen=True)
