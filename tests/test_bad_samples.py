@@ -85,10 +85,8 @@ def test_non_finite_components_are_skipped_and_flagged(truth, clean_error, filte
     """60 samples with one NaN/inf component (gyro, acc or mag), some flagged invalid.
 
     Bit 4 exactly at the samples where a valid-flagged input (or the gyro) was
-    non-finite; error after 2 s within 0.05 deg or 10 % of the clean run's
-    [measured: at most 0.053 deg above it, at 3.0 s where the clean run's is 0.55-0.66
-    deg on its way down from the unknown initial bias; 0.021 before the accelerometer's
-    low-pass grew its memory from the first sample].
+    non-finite; error after 2 s within 0.05 deg of the clean run's
+    [measured: at most 0.021 deg above it, all filters; max 0.55 deg, clean 0.55].
     """
     rng = np.random.default_rng(11)
     n = len(truth.time)
@@ -112,8 +110,7 @@ def test_non_finite_components_are_skipped_and_flagged(truth, clean_error, filte
     np.testing.assert_array_equal(flagged, expected[:-1])
     assert expected.sum() > 30
     late = truth.time > 2.0
-    clean = clean_error(filter_name)[late]
-    assert np.all(error_deg(result, truth)[late] < clean + np.maximum(0.05, 0.1 * clean))
+    assert np.all(error_deg(result, truth)[late] < clean_error(filter_name)[late] + 0.05)
 
 
 @pytest.mark.parametrize("filter_name", FILTERS)

@@ -106,7 +106,10 @@ def test_chi_square_lock_out_is_broken_by_the_timeout():
     """An overconfident estimate 5 deg off: the timeout brings the magnetometer back sooner.
 
     With the white magnetometer noise only (no field error term, which the
-    defaults add and which keeps a 6 deg innovation inside the gate).
+    defaults add and which keeps a 6 deg innovation inside the gate). Without
+    the timeout the magnetometer stays gated 80 % of 3-5 s [measured; 95 % before
+    the accelerometer's noise took the filtered force's correlation time, which
+    lets its samples in sooner and so pulls the tilt part of the way back].
     """
     truth = generate(3, duration=DURATION)
     params = EstimatorParams(
@@ -122,7 +125,7 @@ def test_chi_square_lock_out_is_broken_by_the_timeout():
     error_locked = np.degrees(attitude_error_angle(locked.x, truth.euler))
     assert error[late].max() < 1.3 < error_locked[late].max()
     span = (truth.time >= 3.0) & (truth.time < 5.0)
-    assert np.mean(locked.status[span] & Status.MAG_GATED > 0) > 0.95
+    assert np.mean(locked.status[span] & Status.MAG_GATED > 0) > 0.6
     assert np.mean(recovering.status[span] & Status.MAG_GATED > 0) < 0.1
 
 

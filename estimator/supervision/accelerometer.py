@@ -12,26 +12,21 @@ keep that out, each switched by its parameter:
    the current body axes. Gravity is constant in that frame; the acceleration
    of a body that moves about a place averages out (its integral is a velocity
    change). The filter's memory is shortened while the gyro bias is uncertain
-   (``_memory``), so that the frame's drift over it stays below the noise,
-   and it grows from the first sample (a memory no longer than the time since
-   the start): a low-pass started at one sample would hold that sample's
-   noise for a whole memory, which the filter, taking each output as a new
-   sample, would believe many times over (after a re-alignment that left a
-   0.6 deg tilt error for a second, turned into 1.5 deg of heading by the
-   field's dip). The slow means below grow the same way.
+   (``_memory``), so that the frame's drift over it stays below the noise.
 2. **Acceleration-aware noise** (``acc_adapt_time``, ``acc_correlation_time``).
    Two witnesses of the acceleration that neither the filter's own corrections
    nor its tilt error can move: the fluctuation of the filtered specific force
    in the gyro-propagated frame about its own slow mean (gravity is constant
    there; the mean's window is ``MEAN_TIME``, shortened like the low-pass while
    the gyro bias is uncertain, so that the frame's drift does not read as
-   acceleration), and the deviation of its norm from the norm's own slow
-   mean (vertical acceleration, seen at once; not from ``g``, which an
-   accelerometer's scale error or the local gravity miss by a constant: a
-   PX4 log at rest reads 9.62 m/s^2, and that 0.19 m/s^2 counted as
-   acceleration left its inclination 0.56 deg off the autopilot's instead of
-   0.07). The larger, averaged over ``acc_adapt_time``, is the acceleration
-   variance ``sigma_a^2`` per axis. (Taking the force to
+   acceleration), and the deviation of its norm from the norm's slow mean
+   (vertical acceleration, seen at once; the mean starts at ``g`` and follows
+   over ``MEAN_TIME``, kept through a re-alignment: an accelerometer's scale
+   error or the local gravity miss ``g`` by a constant, a PX4 log at rest
+   reads 9.62 m/s^2, and counted as acceleration for good those 0.19 m/s^2
+   left its inclination 0.56 deg off the autopilot's). The larger, averaged
+   over ``acc_adapt_time``,
+   is the acceleration variance ``sigma_a^2`` per axis. (Taking the force to
    the estimated ground axes instead lets a filter converging from a large
    error read its own corrections as acceleration and slow itself down: a
    CDUKF from 20 deg needed minutes.)
@@ -92,13 +87,11 @@ class AccelerometerState:
     frame_mean: np.ndarray = array_field(3)
     """Slow mean of the filtered specific force, ``frame`` axes (m/s^2)."""
     norm_mean: float = 0.0
-    """Slow mean of the filtered specific force's norm (m/s^2)."""
-    time: float = 0.0
-    """Time (s) since the first sample (counting the current one's ``dt``)."""
+    """Slow mean of the filtered specific force's norm (m/s^2), started at ``g``."""
     variance: float = 0.0
     """Acceleration variance per axis (m/s^2)^2."""
     norm_variance: float = 0.0
-    """Average of the squared deviation of the force's norm from ``g`` (m/s^2)^2."""
+    """Average of the squared deviation of the force's norm from its slow mean (m/s^2)^2."""
     gate: GateState = field(default_factory=GateState)
 
 
@@ -112,7 +105,7 @@ class AccelerometerSupervisor:
 
     def __init__(self, params: EstimatorParams) -> None:
         self.params = params
-        self.state = AccelerometerState()
+        self.state = AccelerometerState(norm_mean=params.g)
 
     def measurement(self, acc: np.ndarray, dt: float, estimate: AttitudeFilter
                     ) -> tuple[Gravity | None, Status]:
@@ -125,8 +118,7 @@ class AccelerometerSupervisor:
         if 0 < p.acc_norm_tolerance < abs(float(np.linalg.norm(acc)) - p.g):
             return None, Status.ACC_REJECTED | Status.ACC_NORM
         first = not self.state.started
-        self.state.time += dt
-        memory = min(self._memory(p.acc_lowpass_time, dt, estimate.covariance), self.state.time)
+        memory = self._memory(p.acc_lowpass_time, dt, estimate.covariance)
         force = self._filtered(acc, dt, memory)
         variance = p.acc_noise_std**2
         if p.acc_adapt_time > 0:
@@ -176,20 +168,16 @@ class AccelerometerSupervisor:
         if first:
             s.frame_mean[:] = in_frame
         window = self._memory(MEAN_TIME, dt, estimate.covariance)
-        s.frame_mean += self._mean_gain(window, dt) * (in_frame - s.frame_mean)
+        s.frame_mean += (1.0 - math.exp(-dt / window)) * (in_frame - s.frame_mean)
         deviation = in_frame - s.frame_mean
         fluctuation = float(deviation @ deviation) / 3.0
         norm = float(np.linalg.norm(force))
-        s.norm_mean += self._mean_gain(MEAN_TIME, dt) * (norm - s.norm_mean)  # no frame drift
+        s.norm_mean = average_step(s.norm_mean, norm, MEAN_TIME, dt)  # no frame drift here
         norm_deviation = (norm - s.norm_mean) ** 2
         s.variance = average_step(s.variance, max(fluctuation, norm_deviation),
                                   p.acc_adapt_time, dt)
         s.norm_variance = average_step(s.norm_variance, norm_deviation, p.acc_adapt_time, dt)
         return s.variance
-
-    def _mean_gain(self, window: float, dt: float) -> float:
-        """Gain of a mean over ``window`` (s) that is the plain mean of all samples until then."""
-        return max(1.0 - math.exp(-dt / window), dt / self.state.time)
 
     def disagrees(self, acc: np.ndarray, estimate: AttitudeFilter) -> bool:
         """Whether the raw sample's direction is off the estimate by more than ``acc_gate``.
@@ -219,7 +207,7 @@ class AccelerometerSupervisor:
 
     def restart(self) -> None:
         """Forget the filtered history (after a re-alignment: it described a wrong attitude)."""
-        self.state = AccelerometerState(gate=self.state.gate)
+        self.state = AccelerometerState(norm_mean=self.state.norm_mean, gate=self.state.gate)
 
     def advance(self, rotation: np.ndarray) -> None:
         """Carry the gyro-propagated frame along the body rotation of the step (``D -> E D``)."""
