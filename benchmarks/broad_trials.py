@@ -41,11 +41,16 @@ ABLATION = {
 }
 
 
+def run(params: EstimatorParams, recording):
+    """``run_batch`` (the FMU's own code) over one recording."""
+    s = recording.sensors
+    return run_batch(params, recording.time, s[:, :3], s[:, 3:6], s[:, 6:],
+                     recording.acc_valid, recording.mag_valid)
+
+
 def score(params: EstimatorParams, recording) -> tuple[dict[str, float], float]:
     """BROAD's errors of one run and the fraction of roll/pitch errors inside 3 sigma."""
-    s = recording.sensors
-    result = run_batch(params, recording.time, s[:, :3], s[:, 3:6], s[:, 6:],
-                       recording.acc_valid, recording.mag_valid)
+    result = run(params, recording)
     errors = broad_errors(result.x[:, :3], recording.quaternion, recording.scored)
     good = recording.scored & np.all(np.isfinite(recording.quaternion), axis=1)
     error = euler_error(result.x[good, :3], quaternion_to_euler(recording.quaternion[good]))
@@ -53,13 +58,19 @@ def score(params: EstimatorParams, recording) -> tuple[dict[str, float], float]:
     return errors, inside
 
 
-def vqf_total(recording) -> float:
+def vqf_euler(recording) -> np.ndarray:
+    """VQF 9D's Euler angles (rad) with its defaults, its output unshifted."""
     from vqf import VQF
 
     s = np.ascontiguousarray(recording.sensors, dtype=float)
     dt = float(np.median(np.diff(recording.time)))
     quat = VQF(dt).updateBatch(s[:, :3].copy(), s[:, 3:6].copy(), s[:, 6:].copy())["quat9D"]
-    return broad_errors(quaternion_to_euler(quat), recording.quaternion, recording.scored)["total"]
+    return quaternion_to_euler(quat)
+
+
+def vqf_total(recording) -> float:
+    """VQF's BROAD total RMSE (deg) on one recording."""
+    return broad_errors(vqf_euler(recording), recording.quaternion, recording.scored)["total"]
 
 
 def main() -> int:

@@ -29,12 +29,12 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.recorded import broad_errors, quaternion_to_euler, read
-from estimator import EstimatorParams, run_batch
+from cosim.recorded import broad_errors, read
+from estimator import EstimatorParams
 from estimator.metrics import euler_error
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from broad_trials import SENSOR  # noqa: E402
+from broad_trials import SENSOR, run, vqf_euler  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 BROAD = ROOT.parent / "shared" / "data" / "broad"
@@ -82,20 +82,8 @@ def before(revision: str, trial: Path) -> tuple[np.ndarray, np.ndarray]:
 
 def after(recording) -> tuple[np.ndarray, np.ndarray]:
     """(x, std) of this working tree's estimator."""
-    s = recording.sensors
-    result = run_batch(EstimatorParams(**SENSOR), recording.time, s[:, :3], s[:, 3:6], s[:, 6:],
-                       recording.acc_valid, recording.mag_valid)
+    result = run(EstimatorParams(**SENSOR), recording)
     return result.x, result.std
-
-
-def vqf_euler(recording) -> np.ndarray:
-    """VQF 9D's Euler angles (rad), its defaults, unshifted (as ``broad_trials.vqf_total``)."""
-    from vqf import VQF
-
-    s = np.ascontiguousarray(recording.sensors, dtype=float)
-    dt = float(np.median(np.diff(recording.time)))
-    quat = VQF(dt).updateBatch(s[:, :3].copy(), s[:, 3:6].copy(), s[:, 6:].copy())["quat9D"]
-    return quaternion_to_euler(quat)
 
 
 def plot(recording, runs: dict[str, tuple], path: Path) -> None:

@@ -20,13 +20,13 @@ keep that out, each switched by its parameter:
    there; the mean's window is ``MEAN_TIME``, shortened like the low-pass while
    the gyro bias is uncertain, so that the frame's drift does not read as
    acceleration), and the deviation of its norm from the norm's slow mean
-   (vertical acceleration, seen at once; the mean starts at ``g`` and follows
-   over ``MEAN_TIME``, kept through a re-alignment: an accelerometer's scale
-   error or the local gravity miss ``g`` by a constant, a PX4 log at rest
-   reads 9.62 m/s^2, and counted as acceleration for good those 0.19 m/s^2
-   left its inclination 0.56 deg off the autopilot's). The larger, averaged
-   over ``acc_adapt_time``,
-   is the acceleration variance ``sigma_a^2`` per axis. (Taking the force to
+   (vertical acceleration, seen at once). That mean starts at ``g``, follows
+   over ``MEAN_TIME`` and is kept through a re-alignment: an accelerometer's
+   scale error or the local gravity miss ``g`` by a constant (a PX4 log at
+   rest reads 9.62 m/s^2; counted as acceleration for good, those 0.19 m/s^2
+   left its inclination 0.56 deg off the autopilot's). The larger witness,
+   averaged over ``acc_adapt_time``, is the acceleration variance
+   ``sigma_a^2`` per axis. (Taking the force to
    the estimated ground axes instead lets a filter converging from a large
    error read its own corrections as acceleration and slow itself down: a
    CDUKF from 20 deg needed minutes.)
@@ -43,7 +43,8 @@ keep that out, each switched by its parameter:
    ``(2 tau_c / dt) sigma_a^2`` per sample of period ``dt``
    (``averaging.white_equivalent``), and that is what is added. (With
    ``tau_a`` in place of ``tau_c`` the plant's run-averaged NEES(6) was 17 on
-   scenario 1, where about 6 is honest; with ``tau_c`` it is 7.)
+   scenario 1 over 3 seeds, where about 6 is honest; with ``tau_c`` it is 9.4
+   over 20 seeds.)
 
    .. math:: R = \frac{\sigma_w^2 + (2\tau_c/dt)\,\sigma_a^2}{g^2} I_3
 
