@@ -116,18 +116,6 @@ class GaussianFilter(AttitudeFilter):
         self.state = GaussianState(np.array(x0, dtype=float), np.array(P0, dtype=float))
         self._canonicalize()
 
-    def correct(self, measurement: Measurement, innovation: Innovation) -> None:
-        K = innovation.gain()
-        P = self._posterior_covariance(measurement, K, innovation)  # at the prior mean
-        self.state.x = self.state.x + K @ innovation.nu
-        self.state.P = symmetrize(P)
-        self._canonicalize()
-
-    def _posterior_covariance(self, measurement: Measurement, K: np.ndarray,
-                              innovation: Innovation) -> np.ndarray:
-        """``P - K S K'``; the CDEKF overrides this with the Joseph form."""
-        return self.state.P - K @ innovation.S @ K.T
-
     def _canonicalize(self) -> None:
         """Bring the Euler angles to the canonical ranges (theta in [-pi/2, pi/2])."""
         x = self.state.x

@@ -46,9 +46,12 @@ class CDEKF(GaussianFilter):
         return Innovation(y=measurement.y, y_hat=y_hat, S=H @ Pxy + measurement.R, Pxy=Pxy,
                           R=measurement.R)
 
-    def _posterior_covariance(self, measurement: Measurement, K: np.ndarray,
-                              innovation: Innovation) -> np.ndarray:
-        """Joseph form ``(I - K H) P (I - K H)' + K R K'``, ``H`` at the prior mean."""
+    def correct(self, measurement: Measurement, innovation: Innovation) -> None:
+        """``x + K nu``; Joseph form ``(I - K H) P (I - K H)' + K R K'``, H at the prior mean."""
+        K = innovation.gain()
         _, H = measurement.h_and_H(self.state.x)
         I_KH = np.eye(6) - K @ H
-        return I_KH @ self.state.P @ I_KH.T + K @ innovation.R @ K.T
+        P = I_KH @ self.state.P @ I_KH.T + K @ innovation.R @ K.T
+        self.state.x = self.state.x + K @ innovation.nu
+        self.state.P = symmetrize(P)
+        self._canonicalize()

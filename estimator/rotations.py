@@ -89,6 +89,33 @@ def so3_left_jacobian(phi: np.ndarray) -> np.ndarray:
     return _rodrigues(phi, _COS_RATIO, _SINC_RATIO)
 
 
+def so3_log(R: np.ndarray) -> np.ndarray:
+    """Rotation vector ``phi`` (rad, ``|phi| <= pi``) with ``exp([phi]x) = R``; inverts so3_exp.
+
+    The angle is ``atan2(|s|, c)`` from ``s = vee(R - R')/2 = sin(angle) axis``
+    and ``c = (trace R - 1)/2``. Beyond 170 deg, where ``s`` loses the axis,
+    the axis comes from the symmetric part ``(R + R')/2 - c I = (1 - c) axis axis'``
+    (its largest diagonal entry's column), signed by ``s``.
+    """
+    R = np.asarray(R, dtype=float)
+    s = 0.5 * np.stack([R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0],
+                        R[..., 1, 0] - R[..., 0, 1]], axis=-1)
+    c = np.clip(0.5 * (np.trace(R, axis1=-2, axis2=-1) - 1.0), -1.0, 1.0)
+    sin = np.linalg.norm(s, axis=-1)
+    angle = np.arctan2(sin, c)
+    ratio = np.where(angle < 1e-4, 1.0 + angle**2 / 6.0, angle / np.where(sin > 0, sin, 1.0))
+    phi = ratio[..., None] * s
+    near_pi = c < math.cos(math.radians(170.0))
+    if not np.any(near_pi):
+        return phi
+    symmetric = 0.5 * (R + np.swapaxes(R, -1, -2)) - c[..., None, None] * np.eye(3)
+    column = np.argmax(np.diagonal(symmetric, axis1=-2, axis2=-1), axis=-1)
+    axis = np.take_along_axis(symmetric, column[..., None, None], axis=-1)[..., 0]
+    axis = axis / np.linalg.norm(axis, axis=-1, keepdims=True)
+    axis = np.where((np.sum(axis * s, axis=-1) < 0)[..., None], -axis, axis)
+    return np.where(near_pi[..., None], angle[..., None] * axis, phi)
+
+
 def wrap_angle(angle: np.ndarray | float) -> np.ndarray:
     """Wrap angles (rad) to ``(-pi, pi]``."""
     wrapped = np.mod(np.asarray(angle, dtype=float) + np.pi, TWO_PI) - np.pi

@@ -28,6 +28,7 @@ from estimator.rotations import (
     other_branch,
     so3_exp,
     so3_left_jacobian,
+    so3_log,
     wrap_angle,
 )
 
@@ -112,6 +113,19 @@ def test_so3_exp_and_jacobian_against_scipy_and_quadrature():
         np.testing.assert_allclose(so3_left_jacobian(phi), quad, atol=1e-7)
     stack = RNG.normal(size=(5, 3))
     np.testing.assert_allclose(so3_exp(stack)[2], so3_exp(stack[2]), atol=1e-15)
+
+
+def test_so3_log_inverts_so3_exp_up_to_pi_and_matches_scipy():
+    directions = RNG.normal(size=(400, 3))
+    directions /= np.linalg.norm(directions, axis=1, keepdims=True)
+    angles = np.concatenate([[0.0, 1e-9, 1e-5, 1e-4], RNG.uniform(0.0, np.pi, 392),
+                             [3.0, np.pi - 1e-3, np.pi - 1e-7, np.pi - 1e-12]])
+    phi = angles[:, None] * directions
+    R = so3_exp(phi)
+    # the inverse to round-off; beyond 170 deg the axis comes from the symmetric part
+    np.testing.assert_allclose(so3_log(R), phi, atol=1e-9)
+    np.testing.assert_allclose(so3_log(R), Rotation.from_matrix(R).as_rotvec(), atol=1e-9)
+    np.testing.assert_allclose(so3_log(R[7]), phi[7], atol=1e-15)
 
 
 def test_euler_branches_describe_the_same_attitude():

@@ -16,9 +16,15 @@ below 1 deg inside the singular region (|theta_hat| > 85 deg) [0.11-0.25 deg];
 from 2 s after leaving it to the end, below 0.5 deg and below twice the worst
 error of the 2 s before the manoeuvre [0.04-0.17 deg vs 0.38 deg]; the body-
 rotation uncertainty ``B P_aa B'`` below 1 deg one-sigma. The Euler-angle
-variances of phi and psi alone are meaningless there and grow (to about 1.2e4
-rad^2 for the CDUKF in ``hold90_spin``, kept finite by ``model.COS_THETA_MIN``);
-the test only requires them finite and below 1e5 rad^2.
+variances of phi and psi alone are meaningless there and grow (to 90 rad^2 for
+the CDEKF in ``hold90_spin``, kept finite by ``model.COS_THETA_MIN``); the test
+only requires them finite and below 1e5 rad^2.
+
+The CDUKF draws its sigma points as body rotations about the mean
+(``ukf.py``), so near the singularity it stays within 0.05 deg of the CDEKF
+through ``up``, ``down`` and ``hold89`` [0.009-0.035 deg]. With the points
+drawn in Euler angles (until this test was written) it differed by 0.07-0.13
+deg on the same cases, and by up to 5.8 deg on BROAD trial 34.
 """
 
 from __future__ import annotations
@@ -163,3 +169,16 @@ def test_rotation_uncertainty_stays_small_and_no_sensor_lock_out(run):
     late = truth.time >= 2.0
     assert np.mean((result.status[late] & (Status.ACC_REJECTED | Status.MAG_REJECTED)) > 0) < 0.05
     assert not np.any(result.status[1:] & Status.REINITIALIZED)
+
+
+@pytest.mark.parametrize("case", ["up", "down", "hold89"])
+def test_ukf_agrees_with_ekf_near_the_singularity(truths, case):
+    """Both are first-order exact in rotations, so with small errors they agree there too."""
+    truth = truths[case]
+    results = {}
+    for name in ("ekf", "ukf"):
+        results[name] = run_batch(EstimatorParams(filter=name), truth.time, truth.gyro,
+                                  truth.acc, truth.mag)
+    late = truth.time >= 2.0
+    apart = np.degrees(attitude_error_angle(results["ukf"].x, results["ekf"].x))[late]
+    assert apart.max() < 0.05
