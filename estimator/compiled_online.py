@@ -1,0 +1,426 @@
+"""The whole online estimator in C (``estimator/csrc/online.c``) behind ``Estimator``'s interface.
+
+``CompiledEstimator(params)`` has the methods of ``estimator.online.Estimator``
+(``reset``, ``initialize``, ``step``, ``output``, ``get_state``, ``set_state``,
+``saturated``, ``rate_error_variance``, ``forecast_variance``) and returns the
+same ``Output``; one ``step`` is one call into the core, which screens the
+samples, aligns, updates with the supervision's gates, checks for a lost track
+and predicts, exactly as ``Estimator.step`` does (the numpy class is the
+specification; ``tests/test_online_core.py`` requires both to agree). The
+CDEnKF draws its normals in C (``normals.c``, the twin of ``normals.py``) in
+the order ``CDEnKF`` draws them, so a seed gives the same ensemble on both
+paths; its members are a numpy array owned here and updated in place by C.
+
+``get_state`` returns, and ``set_state`` takes, the dict layout of
+``Estimator.get_state`` (``STATE_VERSION``), so a state saved on one path
+restores on the other.
+
+The structs below mirror ``online.h`` and ``normals.h``; they embed the
+records of ``estimator.compiled`` (``Model``, ``Gaussian``, ``UKFWeights``) and
+``estimator.compiled_supervision`` (``SupervisionParams`` and the supervision
+states). ``load()`` loads the estimator's library (``ccore.load``, the same
+file as ``compiled.load()``) with all three modules' declarations.
+
+Units and frames as ``Estimator``: gyro rad/s, specific force m/s^2, field in
+the magnetometer's unit (uT), body axes; ``dt`` s; Euler angles 1-2-3 in rad
+(canonical ranges), bias rad/s.
+
+Where the compiled estimator differs from the numpy one:
+
+- ``dt`` needing more than ``compiled.EST_MAX_SUBSTEPS`` (1e6) substeps of
+  ``max_substep``: ``ValueError``, nothing changed (numpy: runs them).
+- An innovation covariance that is not positive definite (the gains solve by
+  Cholesky, numpy by LU) raises ``numpy.linalg.LinAlgError`` and leaves the
+  step part done, as numpy's own ``LinAlgError`` does; numpy would go on with
+  an indefinite ``S``.
+- ``set_state`` of a CDEnKF state wants exactly ``ensemble_size`` members.
+- ``sigma.psd_sqrt``'s fallbacks (CDUKF sigma points, CDEnKF resets) are counted
+  in ``sigma.fallback_count`` and warned about after the call, as
+  ``compiled.CompiledUKF`` does.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import math
+import warnings
+from ctypes import POINTER, c_bool, c_double, c_int, c_long, c_size_t, c_uint64
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+import ccore
+
+from . import compiled, sigma
+from . import compiled_supervision as cs
+from .base import GaussianState
+from .enkf import EnsembleState
+from .online import STATE_VERSION, EstimatorState, Output, SupervisionState
+from .params import EstimatorParams
+from .records import from_dict, to_dict
+from .sigma import CovarianceWarning
+from .supervision.accelerometer import AccelerometerState
+from .supervision.magnetometer import MagnetometerState
+from .supervision.recovery import RecoveryState
+from .supervision.rest import RestState
+
+#: Most substeps of one predict (``filters.h`` ``EST_MAX_SUBSTEPS``).
+EST_MAX_SUBSTEPS = 1_000_000
+
+_V3 = c_double * 3
+_V6 = c_double * 6
+_M66 = _V6 * 6
+_DOUBLES = POINTER(c_double)
+
+
+class NormalsRecord(ctypes.Structure):
+    """``EstNormals``: ``normals.Normals`` (its seed and how many normals it has drawn)."""
+
+    _fields_ = [("seed", c_uint64), ("drawn", c_uint64)]
+
+
+class EstimatorParamsRecord(ctypes.Structure):
+    """``EstEstimatorParams``: the ``EstimatorParams`` fields the estimator reads."""
+
+    _fields_ = [("filter", c_int), ("model", compiled.Model), ("max_substep", c_double),
+                ("init_from_data", c_bool), ("mag_ref_from_data", c_bool),
+                ("attitude0", _V3), ("bias0", _V3), ("std_att0", c_double),
+                ("std_bias0", c_double), ("ensemble_size", c_int), ("seed", c_uint64),
+                ("ukf_alpha", c_double), ("ukf_beta", c_double), ("ukf_kappa", c_double),
+                ("gyro_scale_error", c_double), ("gyro_range", c_double),
+                ("supervision", cs.SupervisionParams)]
+
+    @classmethod
+    def of(cls, params: EstimatorParams) -> EstimatorParamsRecord:
+        """The record of validated ``params`` (units as ``EstimatorParams``)."""
+        record = cls()
+        record.filter = params.filter_code
+        record.model = compiled.Model(params.gyro_noise_density, params.gyro_bias_drift)
+        record.supervision = cs.SupervisionParams.of(params)
+        for name, *_ in cls._fields_:
+            if name not in ("filter", "model", "supervision"):
+                value = getattr(params, name)
+                if isinstance(value, tuple):
+                    getattr(record, name)[:] = [float(v) for v in value]
+                else:
+                    setattr(record, name, value)
+        return record
+
+
+class EstimatorStateRecord(ctypes.Structure):
+    """``EstEstimatorState``: ``online.EstimatorState``, field by field."""
+
+    _fields_ = [("needs_alignment", c_bool), ("needs_reference", c_bool),
+                ("needs_realignment", c_bool), ("have_previous", c_bool),
+                ("previous_gyro", _V3), ("previous_dt", c_double), ("held_rate", _V3),
+                ("forecast_variance", c_double), ("output_x", _V6), ("output_P", _M66),
+                ("output_nis", c_double), ("output_status", c_int)]
+
+
+class EstimatorRecord(ctypes.Structure):
+    """``EstEstimator``: parameters, filter, supervision states and ``EstimatorState``."""
+
+    _fields_ = [("params", EstimatorParamsRecord), ("weights", compiled.UKFWeights),
+                ("gaussian", compiled.Gaussian), ("X", _DOUBLES), ("normals", NormalsRecord),
+                ("accelerometer", cs.AccelerometerRecord),
+                ("magnetometer", cs.MagnetometerRecord), ("rest", cs.RestRecord),
+                ("recovery", cs.RecoveryRecord), ("state", EstimatorStateRecord),
+                ("fallbacks", c_long)]
+
+
+#: Size function of each record (``online.h``, ``normals.h``).
+RECORDS: dict[str, type[ctypes.Structure]] = {
+    "est_normals_size": NormalsRecord, "est_estimator_params_size": EstimatorParamsRecord,
+    "est_estimator_state_size": EstimatorStateRecord, "est_estimator_size": EstimatorRecord,
+}
+
+_EST, _NORMALS = POINTER(EstimatorRecord), POINTER(NormalsRecord)
+
+#: Signatures: name -> (argtypes, restype).
+SIGNATURES: dict[str, tuple[list[Any], Any]] = {
+    # normals.h
+    "est_splitmix64": ([c_uint64, c_uint64], c_uint64),
+    "est_uniform": ([c_uint64, c_uint64], c_double),
+    "est_normals_init": ([_NORMALS, c_uint64], None),
+    "est_normals_next": ([_NORMALS], c_double),
+    "est_normals_draw": ([_NORMALS, c_size_t, _DOUBLES], None),
+    # alignment.h
+    "est_triad": ([_DOUBLES, _DOUBLES, _DOUBLES, _DOUBLES], None),
+    "est_reference_from_data": ([_DOUBLES, _DOUBLES, _DOUBLES], None),
+    # online.h
+    "est_estimator_init": ([_EST, POINTER(EstimatorParamsRecord), _DOUBLES], c_int),
+    "est_estimator_reset": ([_EST], c_int),
+    "est_estimator_initialize": ([_EST, _DOUBLES, _DOUBLES, c_bool, c_bool], c_int),
+    "est_estimator_step": ([_EST, _DOUBLES, _DOUBLES, _DOUBLES, c_double, c_bool, c_bool],
+                           c_int),
+    "est_estimator_mean": ([_EST, _DOUBLES], c_int),
+    "est_estimator_covariance": ([_EST, _DOUBLES], c_int),
+    "est_estimator_saturated": ([_EST, _DOUBLES], c_bool),
+    "est_estimator_rate_error_variance": ([_EST, _DOUBLES, c_double, c_bool], c_double),
+    "est_estimator_forecast_variance": ([_EST, _DOUBLES, c_double], c_double),
+}
+
+
+def _declare(library: ctypes.CDLL) -> None:
+    """``compiled_supervision``'s declarations (which include ``compiled``'s), then these."""
+    cs._declare(library)
+    for name, record in RECORDS.items():
+        size = getattr(library, name)
+        size.argtypes, size.restype = [], c_size_t
+        if size() != ctypes.sizeof(record):
+            raise ccore.IncompatibleLibrary(
+                f"{name}() is {size()} but the ctypes mirror has {ctypes.sizeof(record)} bytes"
+            )
+    for name, (argtypes, restype) in SIGNATURES.items():
+        function = getattr(library, name)
+        function.argtypes, function.restype = argtypes, restype
+
+
+def load() -> ccore.Loaded:
+    """The estimator's compiled core with ``online.h`` declared (loaded once), or the reason."""
+    return ccore.load(Path(compiled.__file__).resolve().parent, _declare)
+
+
+def _library(library: ctypes.CDLL | None) -> ctypes.CDLL:
+    if library is not None:
+        return library
+    loaded = load()
+    if loaded.library is None:
+        raise RuntimeError(f"the estimator's compiled core is not available: {loaded.reason}")
+    return loaded.library
+
+
+def _vector(value: Any, n: int = 3) -> np.ndarray:
+    return np.ascontiguousarray(np.asarray(value, dtype=float).reshape(n))
+
+
+# --- normals.h and alignment.h, for the equality tests -------------------------------------
+
+
+def splitmix64(seed: int, counter: int, library: ctypes.CDLL | None = None) -> int:
+    """``normals.splitmix64`` of one counter value (integers modulo 2**64)."""
+    return int(_library(library).est_splitmix64(seed, counter))
+
+
+def uniforms(seed: int, first: int, count: int, library: ctypes.CDLL | None = None
+             ) -> np.ndarray:
+    """``normals.uniforms``: uniforms ``first .. first + count - 1`` of ``seed``, in (0, 1)."""
+    lib = _library(library)
+    return np.array([lib.est_uniform(seed, first + k) for k in range(count)])
+
+
+def draw_normals(seed: int, drawn: int, count: int, library: ctypes.CDLL | None = None
+                 ) -> tuple[np.ndarray, int]:
+    """``Normals(seed)`` with ``drawn`` normals taken: its next ``count`` normals, and ``drawn``."""
+    record = NormalsRecord(seed, drawn)
+    out = np.empty(count)
+    _library(library).est_normals_draw(ctypes.byref(record), count, compiled.pointer(out))
+    return out, int(record.drawn)
+
+
+def triad(acc: np.ndarray, mag: np.ndarray, n: np.ndarray,
+          library: ctypes.CDLL | None = None) -> np.ndarray:
+    """``alignment.triad``: Euler angles (rad) from ``acc``, ``mag`` (body) and ``n`` (ENU)."""
+    out = np.empty(3)
+    _library(library).est_triad(compiled.pointer(_vector(acc)), compiled.pointer(_vector(mag)),
+                                compiled.pointer(_vector(n)), compiled.pointer(out))
+    return out
+
+
+def reference_from_data(acc: np.ndarray, mag: np.ndarray,
+                        library: ctypes.CDLL | None = None) -> np.ndarray:
+    """``alignment.reference_from_data``: the field ``m_g`` (ENU, uT) of one sample pair."""
+    out = np.empty(3)
+    _library(library).est_reference_from_data(compiled.pointer(_vector(acc)),
+                                              compiled.pointer(_vector(mag)),
+                                              compiled.pointer(out))
+    return out
+
+
+# --- the estimator ------------------------------------------------------------------------
+
+_SUPERVISION = (("accelerometer", AccelerometerState), ("magnetometer", MagnetometerState),
+                ("rest", RestState), ("recovery", RecoveryState))
+
+
+class CompiledEstimator:
+    """``Estimator`` stepped by the C core: same constructor, methods, outputs and state dict.
+
+    Parameters
+    ----------
+    params : EstimatorParams
+        Validated parameters (``filter`` picks the CDEKF, CDUKF or CDEnKF).
+    library : ctypes.CDLL, optional
+        The loaded core; by default ``load()`` (``RuntimeError`` if it is missing).
+    """
+
+    def __init__(self, params: EstimatorParams, *, library: ctypes.CDLL | None = None) -> None:
+        self.params = params
+        self._lib = _library(library)
+        self._record = EstimatorRecord()
+        self._pointer = ctypes.byref(self._record)
+        self._enkf = params.filter == "enkf"
+        self._X = np.zeros((params.ensemble_size if self._enkf else 0, 6))
+        self._fallbacks = 0
+        state = self._record.state
+        self._output_x = np.ctypeslib.as_array(state.output_x)
+        self._output_P = np.ctypeslib.as_array(state.output_P)
+        self._inputs = np.zeros((3, 3))  # gyro, acc, mag of a step, and their pointers
+        self._input_pointers = [compiled.pointer(row) for row in self._inputs]
+        self._check(self._lib.est_estimator_init(
+            self._pointer, ctypes.byref(EstimatorParamsRecord.of(params)),
+            compiled.pointer(self._X) if self._enkf else None), "estimator init")
+
+    def _check(self, code: int, what: str) -> None:
+        """Bookkeeping of ``psd_sqrt``'s fallbacks, then ``compiled.check`` of ``code``."""
+        count = self._record.fallbacks
+        if count != self._fallbacks:
+            sigma._fallbacks += count - self._fallbacks  # the count fallback_count() reports
+            self._fallbacks = count
+            warnings.warn("covariance not positive definite: Cholesky failed, negative "
+                          "eigenvalues set to zero (estimator.compiled_online, as "
+                          "sigma.psd_sqrt)", CovarianceWarning, stacklevel=3)
+        compiled.check(code, what)
+
+    @property
+    def record(self) -> EstimatorRecord:
+        """The C record itself (for drivers and tests)."""
+        return self._record
+
+    def reset(self) -> None:
+        """Return to the state right after construction."""
+        self._check(self._lib.est_estimator_reset(self._pointer), "estimator reset")
+
+    @property
+    def output(self) -> Output:
+        """The last estimate (what the FMU outputs show)."""
+        s = self._record.state
+        return Output(x=self._output_x.copy(), P=self._output_P.copy(), nis=s.output_nis,
+                      status=s.output_status)
+
+    @property
+    def mean(self) -> np.ndarray:
+        """The filter's estimate ``[phi, theta, psi, bias]`` (rad, rad/s), no forecast added."""
+        out = np.empty(6)
+        self._check(self._lib.est_estimator_mean(self._pointer, compiled.pointer(out)), "mean")
+        return out
+
+    @property
+    def covariance(self) -> np.ndarray:
+        """The filter's covariance (6 x 6), without the output's forecast variance."""
+        out = np.empty((6, 6))
+        self._check(self._lib.est_estimator_covariance(self._pointer, compiled.pointer(out)),
+                    "covariance")
+        return out
+
+    @property
+    def members(self) -> np.ndarray | None:
+        """A copy of the CDEnKF's members (``ensemble_size`` x 6), None for the other filters."""
+        return self._X.copy() if self._enkf else None
+
+    def initialize(
+        self, acc: np.ndarray, mag: np.ndarray, acc_valid: bool = True, mag_valid: bool = True
+    ) -> Output:
+        """Use the samples at the start time (``Estimator.initialize``); the estimate there.
+
+        ``acc`` m/s^2 and ``mag`` uT, body axes.
+        """
+        acc, mag = _vector(acc), _vector(mag)
+        self._check(self._lib.est_estimator_initialize(
+            self._pointer, compiled.pointer(acc), compiled.pointer(mag), bool(acc_valid),
+            bool(mag_valid)), "estimator initialize")
+        return self.output
+
+    def step(
+        self,
+        gyro: np.ndarray,
+        acc: np.ndarray,
+        mag: np.ndarray,
+        dt: float,
+        acc_valid: bool = True,
+        mag_valid: bool = True,
+    ) -> Output:
+        """Process the samples at ``t`` and return the estimate at ``t + dt`` (``Estimator.step``).
+
+        Parameters
+        ----------
+        gyro : rad/s, body axes.
+        acc : m/s^2 (specific force), body axes.
+        mag : magnetometer unit (uT), body axes.
+        dt : s, time to the next communication point (> 0).
+        acc_valid, mag_valid : false skips that sensor's update.
+        """
+        if not (math.isfinite(dt) and dt > 0):
+            raise ValueError(f"dt must be a finite number > 0, got {dt!r}")
+        for row, value in zip(self._inputs, (gyro, acc, mag), strict=True):
+            row[:] = np.asarray(value, dtype=float).reshape(3)
+        code = self._lib.est_estimator_step(self._pointer, *self._input_pointers, float(dt),
+                                            bool(acc_valid), bool(mag_valid))
+        if code == compiled.BAD_ARGUMENT:
+            raise ValueError(f"dt = {dt!r} s needs more than {EST_MAX_SUBSTEPS} substeps of "
+                             f"max_substep = {self.params.max_substep!r} s")
+        self._check(code, "estimator step")
+        return self.output
+
+    def saturated(self, u: np.ndarray) -> bool:
+        """Whether a component of the gyro sample ``u`` (rad/s) is beyond 99 % of ``gyro_range``."""
+        return bool(self._lib.est_estimator_saturated(self._pointer,
+                                                      compiled.pointer(_vector(u))))
+
+    def rate_error_variance(self, u: np.ndarray, dt: float, saturated: bool) -> float:
+        """``Estimator.rate_error_variance``: rad^2 per axis over ``dt`` (s) with ``u`` (rad/s)."""
+        return float(self._lib.est_estimator_rate_error_variance(
+            self._pointer, compiled.pointer(_vector(u)), dt, bool(saturated)))
+
+    def forecast_variance(self, u: np.ndarray, dt: float) -> float:
+        """``Estimator.forecast_variance``: rad^2 per axis of the held sample ``u`` over ``dt``."""
+        return float(self._lib.est_estimator_forecast_variance(
+            self._pointer, compiled.pointer(_vector(u)), dt))
+
+    def get_state(self) -> dict[str, Any]:
+        """Everything the estimator remembers, in ``Estimator.get_state``'s layout (JSON-able)."""
+        r = self._record
+        estimator = from_dict(EstimatorState, ccore.to_plain(r.state))
+        if self._enkf:
+            filter_state = to_dict(EnsembleState(X=self._X.copy(), drawn=int(r.normals.drawn)))
+        else:
+            filter_state = to_dict(GaussianState(np.array(r.gaussian.x),
+                                                 np.ctypeslib.as_array(r.gaussian.P).copy()))
+        supervision = SupervisionState(*(cs.state_of(getattr(r, name), cls)
+                                         for name, cls in _SUPERVISION))
+        return {"version": STATE_VERSION, "estimator": to_dict(estimator),
+                "filter": filter_state, "supervision": to_dict(supervision)}
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        """Restore what ``get_state`` (either path's) returned.
+
+        Raises ``ValueError`` for another layout version or a CDEnKF state
+        with another number of members, ``KeyError`` for missing or unknown
+        fields; nothing is changed then.
+        """
+        if state.get("version") != STATE_VERSION:
+            raise ValueError(f"estimator state version {state.get('version')!r}, "
+                             f"expected {STATE_VERSION}")
+        estimator = from_dict(EstimatorState, state["estimator"])
+        supervision = from_dict(SupervisionState, state["supervision"])
+        if self._enkf:
+            ensemble = from_dict(EnsembleState, state["filter"])
+            if ensemble.X.shape != (self.params.ensemble_size, 6):
+                raise ValueError(f"expected ({self.params.ensemble_size}, 6) members, "
+                                 f"got {ensemble.X.shape}")
+            if not 0 <= ensemble.drawn < 2**64:
+                raise ValueError(f"drawn must be in [0, 2**64), got {ensemble.drawn}")
+        else:
+            gaussian = from_dict(GaussianState, state["filter"])
+        r = self._record
+        ccore.fill(r.state, to_dict(estimator))
+        for name, _ in _SUPERVISION:
+            ccore.fill(getattr(r, name), to_dict(getattr(supervision, name)))
+        if self._enkf:
+            self._X[:] = ensemble.X  # in place: the C record points at this array
+            r.normals.drawn = ensemble.drawn
+        else:
+            r.gaussian.x[:] = gaussian.x.tolist()
+            for i, row in enumerate(gaussian.P.tolist()):
+                r.gaussian.P[i][:] = row

@@ -1,0 +1,79 @@
+/*
+ * TRIAD alignment (alignment.h), as estimator/alignment.py computes it: np.cross
+ * in numpy's component order, np.linalg.norm as sqrt(v @ v) summed in index
+ * order (BLAS may round that dot product one unit in the last place apart).
+ */
+#include "alignment.h"
+
+#include <math.h>
+
+#include "linalg.h"
+#include "model.h"
+
+/* v @ w of 3-vectors, in index order. */
+static double dot3(const double v[3], const double w[3])
+{
+    return v[0] * w[0] + v[1] * w[1] + v[2] * w[2];
+}
+
+/* np.linalg.norm of a 3-vector. */
+static double norm3(const double v[3])
+{
+    return sqrt(dot3(v, v));
+}
+
+/* np.cross(a, b) of 3-vectors. */
+static void cross3(const double a[3], const double b[3], double out[3])
+{
+    double c0 = a[1] * b[2] - a[2] * b[1];
+    double c1 = a[2] * b[0] - a[0] * b[2];
+    double c2 = a[0] * b[1] - a[1] * b[0];
+    out[0] = c0;
+    out[1] = c1;
+    out[2] = c2;
+}
+
+/* alignment._triad: the frame [t1, t2, t1 x t2] as the columns of t (3 x 3 row-major). */
+static void triad_frame(const double primary[3], const double secondary[3], double t[9])
+{
+    double t1[3], t2[3], t3[3], length;
+    int i;
+    length = norm3(primary);
+    for (i = 0; i < 3; i++) {
+        t1[i] = primary[i] / length;
+    }
+    cross3(t1, secondary, t2);
+    length = norm3(t2);
+    for (i = 0; i < 3; i++) {
+        t2[i] /= length;
+    }
+    cross3(t1, t2, t3);
+    for (i = 0; i < 3; i++) { /* np.column_stack */
+        t[3 * i] = t1[i];
+        t[3 * i + 1] = t2[i];
+        t[3 * i + 2] = t3[i];
+    }
+}
+
+/* alignment.triad: D = _triad(acc, mag) @ _triad(E3, n).T, then euler_from_dcm. */
+void est_triad(const double acc[3], const double mag[3], const double n[3], double euler[3])
+{
+    const double e3[3] = {0.0, 0.0, 1.0};
+    double body[9], ground[9], d[9];
+    triad_frame(acc, mag, body);
+    triad_frame(e3, n, ground);
+    est_la_mul_bt(3, 3, 3, body, ground, d);
+    est_euler_from_dcm(d, euler);
+}
+
+/* alignment.reference_from_data */
+void est_reference_from_data(const double acc[3], const double mag[3], double m_g[3])
+{
+    double norm_mag = norm3(mag);
+    double up = dot3(acc, mag) / (norm3(acc) * norm_mag);
+    double level = 1.0 - up * up;
+    level = level > 0.0 ? level : 0.0; /* max(0.0, 1.0 - up * up): 0.0 unless larger */
+    m_g[0] = norm_mag * 0.0;
+    m_g[1] = norm_mag * sqrt(level);
+    m_g[2] = norm_mag * up;
+}

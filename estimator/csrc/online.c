@@ -1,0 +1,674 @@
+/*
+ * The online estimator (online.h): estimator/online.py's Estimator, method by
+ * method. Private helpers are static and name the Python method they mirror.
+ *
+ * The filters are those of filters.h, picked by params.filter where the Python
+ * calls self.filter's methods. The CDEnKF's prediction is the loop of
+ * est_enkf_predict written again here with the normals drawn member by member
+ * from normals.c (the order of CDEnKF.predict's draw of (N, 6) per substep),
+ * so that no buffer of count * N * 6 normals is needed; its reset draws the
+ * N x 6 normals into the member array itself, which est_enkf_reset reads row
+ * by row before it overwrites that row.
+ */
+#include "online.h"
+
+#include <math.h>
+#include <string.h>
+
+#include "alignment.h"
+#include "linalg.h"
+#include "model.h"
+
+#define PI 3.141592653589793 /* math.pi */
+#define HALF_PI (PI / 2.0)
+
+size_t est_estimator_params_size(void) { return sizeof(EstEstimatorParams); }
+size_t est_estimator_state_size(void) { return sizeof(EstEstimatorState); }
+size_t est_estimator_size(void) { return sizeof(EstEstimator); }
+
+/* ---- numpy idioms ------------------------------------------------------------------ */
+
+/* float(np.linalg.norm(v)) of a 3-vector: sqrt(v @ v), summed in index order. */
+static double norm3(const double v[3])
+{
+    return sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+}
+
+/* float(np.max(np.abs(v))) of a 3-vector: NaN if any entry is NaN. */
+static double max_abs3(const double v[3])
+{
+    double largest = fabs(v[0]);
+    int i;
+    for (i = 1; i < 3; i++) {
+        double a = fabs(v[i]);
+        if (!isnan(largest) && (isnan(a) || a > largest)) {
+            largest = a;
+        }
+    }
+    return largest;
+}
+
+/* ---- the filter behind AttitudeFilter's methods --------------------------------------- */
+
+static bool is_enkf(const EstEstimator *e)
+{
+    return e->params.filter == EST_FILTER_ENKF;
+}
+
+/* self.filter.mean */
+int est_estimator_mean(const EstEstimator *estimator, double x[6])
+{
+    if (is_enkf(estimator)) {
+        return est_enkf_mean(estimator->params.ensemble_size, estimator->X, x);
+    }
+    memcpy(x, estimator->gaussian.x, sizeof estimator->gaussian.x);
+    return EST_OK;
+}
+
+/* self.filter.covariance */
+int est_estimator_covariance(const EstEstimator *estimator, double P[36])
+{
+    if (is_enkf(estimator)) {
+        return est_enkf_covariance(estimator->params.ensemble_size, estimator->X, P);
+    }
+    memcpy(P, estimator->gaussian.P, sizeof estimator->gaussian.P);
+    return EST_OK;
+}
+
+/* self.filter.reset(x0, P0); CDEnKF.reset restarts its generator and draws N x 6 normals. */
+static int filter_reset(EstEstimator *e, const double x0[6], const double P0[36])
+{
+    double L[36];
+    int n = e->params.ensemble_size, used;
+    if (!is_enkf(e)) {
+        est_gaussian_reset(&e->gaussian, x0, P0);
+        return EST_OK;
+    }
+    e->normals.drawn = 0;
+    used = est_psd_sqrt(P0, L);
+    if (used < 0) {
+        return EST_NOT_POSITIVE_DEFINITE;
+    }
+    e->fallbacks += used;
+    est_normals_draw(&e->normals, (size_t)n * 6u, e->X); /* Z, read row by row below */
+    return est_enkf_reset(n, e->X, x0, L, e->X);
+}
+
+/*
+ * CDEnKF.predict: est_enkf_predict's loop, each member's six normals of a
+ * substep drawn in turn (Z = normals.draw((N, 6)) in C order).
+ */
+static int enkf_predict(EstEstimator *e, const double u[3], double dt, const double *rotation,
+                        double rotation_variance)
+{
+    const EstModel *model = &e->params.model;
+    double step, rate_variance, sigma[6], E0[9], ref[3], *X = e->X;
+    int n = e->params.ensemble_size, count, c, i, k;
+    if (est_substeps(dt, e->params.max_substep, &count, &step) != EST_OK || !(step > 0.0)) {
+        return EST_BAD_ARGUMENT;
+    }
+    rate_variance = pow(model->gyro_noise_density, 2.0) / step
+                    + rotation_variance / (double)count / pow(step, 2.0);
+    for (k = 0; k < 3; k++) {
+        sigma[k] = sqrt(rate_variance);
+        sigma[3 + k] = model->gyro_bias_drift * sqrt(step);
+    }
+    if (rotation != NULL) {
+        est_so3_exp(rotation, E0);
+    } else {
+        for (k = 0; k < 9; k++) {
+            E0[k] = k % 4 == 0 ? 1.0 : 0.0; /* np.eye(3) */
+        }
+    }
+    for (c = 0; c < count; c++) {
+        for (i = 0; i < n; i++) {
+            double *member = &X[6 * i], w[6], v[3], E[9], d[9], new_alpha[3];
+            for (k = 0; k < 6; k++) { /* w = draw * sigma */
+                w[k] = est_normals_next(&e->normals) * sigma[k];
+            }
+            for (k = 0; k < 3; k++) { /* -omega * step, omega = u - beta - w */
+                v[k] = -(u[k] - member[3 + k] - w[k]) * step;
+            }
+            est_so3_exp(v, E);
+            est_la_mul(3, 3, 3, E, E0, E);
+            /* rotate_attitude on the stack: nearest to member 0's own continuation */
+            est_D(member, d);
+            est_la_mul(3, 3, 3, E, d, d);
+            est_euler_from_dcm_stacked(d, new_alpha);
+            if (i == 0) {
+                est_nearest_equivalent(new_alpha, member, ref);
+            }
+            est_nearest_equivalent(new_alpha, ref, member);
+            for (k = 3; k < 6; k++) {
+                member[k] += w[k];
+            }
+        }
+        for (k = 0; k < 9; k++) {
+            E0[k] = k % 4 == 0 ? 1.0 : 0.0;
+        }
+    }
+    return est_enkf_normalize(n, X);
+}
+
+/* self.filter.predict(u, dt, rotation, rotation_variance) */
+static int filter_predict(EstEstimator *e, const double u[3], double dt, const double *rotation,
+                          double rotation_variance)
+{
+    const EstEstimatorParams *p = &e->params;
+    int fallbacks = 0, status;
+    switch (p->filter) {
+    case EST_FILTER_EKF:
+        return est_ekf_predict(&p->model, p->max_substep, &e->gaussian, u, dt, rotation,
+                               rotation_variance);
+    case EST_FILTER_UKF:
+        status = est_ukf_predict(&p->model, p->max_substep, &e->weights, &e->gaussian, u, dt,
+                                 rotation, rotation_variance, &fallbacks);
+        e->fallbacks += fallbacks;
+        return status;
+    default:
+        return enkf_predict(e, u, dt, rotation, rotation_variance);
+    }
+}
+
+/* self.filter.innovation(measurement) */
+static int filter_innovation(EstEstimator *e, const EstMeasurement *m, EstInnovation *out)
+{
+    int fallbacks = 0, status;
+    switch (e->params.filter) {
+    case EST_FILTER_EKF:
+        return est_ekf_innovation(&e->gaussian, m, out);
+    case EST_FILTER_UKF:
+        status = est_ukf_innovation(&e->weights, &e->gaussian, m, out, &fallbacks);
+        e->fallbacks += fallbacks;
+        return status;
+    default:
+        return est_enkf_innovation(e->params.ensemble_size, e->X, m, out);
+    }
+}
+
+/* self.filter.correct(measurement, innovation) */
+static int filter_correct(EstEstimator *e, const EstMeasurement *m, const EstInnovation *innovation)
+{
+    switch (e->params.filter) {
+    case EST_FILTER_EKF:
+        return est_ekf_correct(&e->gaussian, m, innovation);
+    case EST_FILTER_UKF:
+        return est_ukf_correct(&e->gaussian, m, innovation);
+    default:
+        return est_enkf_correct(e->params.ensemble_size, e->X, m, innovation);
+    }
+}
+
+/* Innovation.nis */
+static int innovation_nis(const EstInnovation *innovation, double *nis)
+{
+    double K[18];
+    return est_innovation_gain(innovation, K, nis);
+}
+
+/* ---- Estimator ---------------------------------------------------------------------- */
+
+/* Estimator._initial_state: [attitude, bias0]. */
+static void initial_state(const EstEstimatorParams *p, const double attitude[3], double x0[6])
+{
+    int i;
+    for (i = 0; i < 3; i++) {
+        x0[i] = attitude[i];
+        x0[3 + i] = p->bias0[i];
+    }
+}
+
+/* Estimator._initial_covariance: diag([std_att0**2] * 3 + [std_bias0**2] * 3). */
+static void initial_covariance(const EstEstimatorParams *p, double P0[36])
+{
+    int i;
+    memset(P0, 0, 36 * sizeof(double));
+    for (i = 0; i < 3; i++) {
+        P0[7 * i] = pow(p->std_att0, 2.0);
+        P0[7 * (3 + i)] = pow(p->std_bias0, 2.0);
+    }
+}
+
+/* Estimator._set_output: the filter's estimate, the forecast variance added, the singularity bit. */
+static int set_output(EstEstimator *e, double nis, int status)
+{
+    EstEstimatorState *s = &e->state;
+    double x[6], P[36];
+    int i, j, code;
+    code = est_estimator_mean(e, x);
+    if (code == EST_OK) {
+        code = est_estimator_covariance(e, P);
+    }
+    if (code != EST_OK) {
+        return code;
+    }
+    if (s->forecast_variance > 0.0) {
+        double A_end[9], AAT[9];
+        est_A(x, A_end);
+        est_la_mul_bt(3, 3, 3, A_end, A_end, AAT); /* A_end @ A_end.T */
+        for (i = 0; i < 3; i++) {
+            for (j = 0; j < 3; j++) {
+                P[6 * i + j] += s->forecast_variance * AAT[3 * i + j];
+            }
+        }
+    }
+    if (HALF_PI - fabs(x[1]) < EST_SINGULARITY_MARGIN) {
+        status |= EST_STATUS_NEAR_SINGULARITY;
+    }
+    memcpy(s->output_x, x, sizeof x);
+    memcpy(s->output_P, P, sizeof P);
+    s->output_nis = nis;
+    s->output_status = status;
+    return EST_OK;
+}
+
+/* Estimator._align: the field reference and/or the attitude from one usable pair. */
+static int align(EstEstimator *e, const double acc[3], const double mag[3], int *bits)
+{
+    EstEstimatorState *s = &e->state;
+    double attitude[3], x0[6], P0[36];
+    *bits = 0;
+    if (s->needs_reference) {
+        double m_g[3];
+        est_reference_from_data(acc, mag, m_g);
+        est_magnetometer_set_reference(&e->magnetometer, m_g);
+        s->needs_reference = false;
+    }
+    if (!s->needs_alignment) {
+        return EST_OK;
+    }
+    s->needs_alignment = false;
+    est_triad(acc, mag, e->magnetometer.reference.n, attitude);
+    initial_state(&e->params, attitude, x0);
+    initial_covariance(&e->params, P0);
+    *bits = EST_STATUS_REINITIALIZED;
+    return filter_reset(e, x0, P0);
+}
+
+/* Estimator._realign: TRIAD attitude with std_att0; bias estimate and its covariance kept. */
+static int realign(EstEstimator *e, const double acc[3], const double mag[3], int *bits)
+{
+    double x[6], P[36], P0[36], attitude[3], x0[6];
+    int i, j, code;
+    *bits = 0;
+    code = est_estimator_mean(e, x);
+    if (code == EST_OK) {
+        code = est_estimator_covariance(e, P);
+    }
+    if (code != EST_OK) {
+        return code;
+    }
+    initial_covariance(&e->params, P0);
+    for (i = 3; i < 6; i++) { /* P0[3:, 3:] = P[3:, 3:] */
+        for (j = 3; j < 6; j++) {
+            P0[6 * i + j] = P[6 * i + j];
+        }
+    }
+    est_triad(acc, mag, e->magnetometer.reference.n, attitude);
+    for (i = 0; i < 3; i++) {
+        x0[i] = attitude[i];
+        x0[3 + i] = x[3 + i];
+    }
+    code = filter_reset(e, x0, P0);
+    if (code != EST_OK) {
+        return code;
+    }
+    est_accelerometer_restart(&e->accelerometer);
+    est_magnetometer_restart(&e->magnetometer);
+    e->state.needs_realignment = false;
+    *bits = EST_STATUS_REINITIALIZED;
+    return EST_OK;
+}
+
+/*
+ * Estimator._apply: innovation, gate, correction of one measurement of the
+ * accelerometer (accelerometer true) or the magnetometer. *above: the NIS
+ * before any inflation exceeded the gate; *used: the NIS of the update made
+ * (0 if rejected); *bits: the gate's status bits.
+ */
+static int apply(EstEstimator *e, const EstMeasurement *m, bool accelerometer, double dt,
+                 bool *above, double *used, int *bits)
+{
+    const EstSupervisionParams *sp = &e->params.supervision;
+    EstInnovation innovation, inflated;
+    EstDecision decision;
+    double nis;
+    int code = filter_innovation(e, m, &innovation);
+    if (code == EST_OK) {
+        code = innovation_nis(&innovation, &nis);
+    }
+    if (code != EST_OK) {
+        return code;
+    }
+    decision = accelerometer ? est_accelerometer_gate(sp, &e->accelerometer, nis, dt)
+                             : est_magnetometer_gate(sp, &e->magnetometer, nis, dt);
+    *above = (decision.status & (EST_STATUS_ACC_GATED | EST_STATUS_MAG_GATED
+                                 | EST_STATUS_GATE_TIMEOUT)) != 0;
+    *bits = decision.status;
+    *used = 0.0;
+    if (!decision.use) {
+        return EST_OK;
+    }
+    est_innovation_inflated(&innovation, decision.inflation, &inflated);
+    code = filter_correct(e, m, &inflated);
+    if (code != EST_OK) {
+        return code;
+    }
+    return innovation_nis(&inflated, used);
+}
+
+/*
+ * Estimator._update: the measurement updates of one step. acc / mag NULL when
+ * unusable; gyro_ok false when u stands in for a non-finite sample. The summed
+ * NIS into *nis, the status bits into *bits.
+ */
+static int update(EstEstimator *e, const double u[3], const double *acc, const double *mag,
+                  double dt, bool gyro_ok, double *nis, int *bits)
+{
+    const EstSupervisionParams *sp = &e->params.supervision;
+    EstMeasurement m;
+    double x[6], P[36], used, field_norm;
+    bool acc_disagrees = false, mag_disagrees = false;
+    int status = 0, code, sensor_status, gate_bits, realigned;
+    *nis = 0.0;
+    *bits = 0;
+    if (acc != NULL) {
+        bool have;
+        code = est_estimator_covariance(e, P);
+        if (code == EST_OK) {
+            code = est_estimator_mean(e, x);
+        }
+        if (code != EST_OK) {
+            return code;
+        }
+        have = est_accelerometer_measurement(sp, &e->accelerometer, acc, dt, P, &m,
+                                             &sensor_status);
+        status |= sensor_status;
+        code = est_accelerometer_disagrees(sp, &e->accelerometer, acc, x, P, &acc_disagrees,
+                                           NULL);
+        if (code != EST_OK) {
+            return code;
+        }
+        if (have) {
+            bool above;
+            code = apply(e, &m, true, dt, &above, &used, &gate_bits);
+            if (code != EST_OK) {
+                return code;
+            }
+            *nis += used;
+            status |= gate_bits
+                      | (gate_bits & EST_STATUS_ACC_GATED ? EST_STATUS_ACC_REJECTED : 0);
+        }
+    }
+    if (mag != NULL) {
+        if (e->state.needs_reference) {
+            status |= EST_STATUS_MAG_REJECTED | EST_STATUS_MAG_NO_REFERENCE;
+        } else {
+            double rate[3];
+            bool have;
+            int i;
+            code = est_estimator_mean(e, x);
+            if (code != EST_OK) {
+                return code;
+            }
+            for (i = 0; i < 3; i++) {
+                rate[i] = u[i] - x[3 + i];
+            }
+            have = est_magnetometer_measurement(sp, &e->magnetometer, mag, dt, x, rate, &m,
+                                                &sensor_status);
+            status |= sensor_status;
+            mag_disagrees = (sensor_status & EST_STATUS_MAG_DISTURBED) != 0;
+            if (have) {
+                bool gated;
+                code = apply(e, &m, false, dt, &gated, &used, &gate_bits);
+                if (code != EST_OK) {
+                    return code;
+                }
+                mag_disagrees = mag_disagrees || gated;
+                *nis += used;
+                status |= gate_bits
+                          | (gate_bits & EST_STATUS_MAG_GATED ? EST_STATUS_MAG_REJECTED : 0);
+            }
+        }
+    }
+    code = est_estimator_mean(e, x);
+    if (code != EST_OK) {
+        return code;
+    }
+    if (est_rest_measurement(sp, &e->rest, u, gyro_ok ? acc : NULL, dt, x, &m, &sensor_status)) {
+        EstInnovation innovation;
+        code = filter_innovation(e, &m, &innovation);
+        if (code == EST_OK) {
+            code = filter_correct(e, &m, &innovation);
+        }
+        if (code == EST_OK) {
+            code = innovation_nis(&innovation, &used);
+        }
+        if (code != EST_OK) {
+            return code;
+        }
+        *nis += used;
+        status |= sensor_status;
+    }
+    field_norm = e->magnetometer.reference.norm;
+    if (est_recovery_lost(sp, &e->recovery, acc, mag, acc_disagrees, mag_disagrees, field_norm,
+                          dt)) {
+        code = realign(e, acc, mag, &realigned);
+        status |= realigned;
+        if (code != EST_OK) {
+            *bits = status;
+            return code;
+        }
+    }
+    *bits = status;
+    return EST_OK;
+}
+
+bool est_estimator_saturated(const EstEstimator *estimator, const double u[3])
+{
+    double W = estimator->params.gyro_range;
+    return W > 0.0 && max_abs3(u) >= EST_SATURATION * W;
+}
+
+double est_estimator_rate_error_variance(const EstEstimator *estimator, const double u[3],
+                                         double dt, bool saturated)
+{
+    const EstEstimatorParams *p = &estimator->params;
+    double x[6], rate[3], variance, unknown = pow(PI, 2.0) / 3.0; /* UNKNOWN_ROTATION_VARIANCE */
+    int i;
+    est_estimator_mean(estimator, x);
+    for (i = 0; i < 3; i++) {
+        rate[i] = u[i] - x[3 + i];
+    }
+    variance = pow(p->gyro_scale_error * norm3(rate), 2.0) * EST_SCALE_ERROR_TIME * dt;
+    if (saturated) {
+        variance += pow(p->gyro_range * dt, 2.0);
+    }
+    return unknown < variance ? unknown : variance; /* min(variance, ...): NaN stays */
+}
+
+double est_estimator_forecast_variance(const EstEstimator *estimator, const double u[3],
+                                       double dt)
+{
+    const EstEstimatorState *s = &estimator->state;
+    double change[3], rate;
+    int i;
+    if (!s->have_previous) {
+        return 0.0;
+    }
+    for (i = 0; i < 3; i++) {
+        change[i] = u[i] - s->previous_gyro[i];
+    }
+    rate = norm3(change) * dt / s->previous_dt;
+    return pow(rate * dt / 2.0, 2.0);
+}
+
+/* Estimator._predict: propagate to t + dt, and the accelerometer's frame with it. */
+static int predict(EstEstimator *e, const double u[3], double dt, bool correct_previous,
+                   bool saturated)
+{
+    EstEstimatorState *s = &e->state;
+    double rotation[3], variance, x[6], v[3], body[9];
+    const double *rotation_or_null = NULL;
+    int i, code;
+    if (s->have_previous && correct_previous) {
+        for (i = 0; i < 3; i++) {
+            rotation[i] = -(0.5 * (u[i] + s->previous_gyro[i]) - s->held_rate[i]) * s->previous_dt;
+        }
+        rotation_or_null = rotation;
+    }
+    variance = est_estimator_rate_error_variance(e, u, dt, saturated);
+    code = filter_predict(e, u, dt, rotation_or_null, variance);
+    if (code != EST_OK) {
+        return code;
+    }
+    s->forecast_variance = est_estimator_forecast_variance(e, u, dt);
+    code = est_estimator_mean(e, x);
+    if (code != EST_OK) {
+        return code;
+    }
+    for (i = 0; i < 3; i++) {
+        v[i] = -(u[i] - x[3 + i]) * dt;
+    }
+    est_so3_exp(v, body);
+    if (rotation_or_null != NULL) {
+        double R[9];
+        est_so3_exp(rotation, R);
+        est_la_mul(3, 3, 3, body, R, body);
+    }
+    if (saturated) { /* the gyro-propagated frame took an unknown rotation */
+        est_accelerometer_restart(&e->accelerometer);
+    } else {
+        est_accelerometer_advance(&e->accelerometer, body);
+    }
+    memcpy(s->previous_gyro, u, sizeof s->previous_gyro);
+    s->previous_dt = dt;
+    memcpy(s->held_rate, u, sizeof s->held_rate);
+    s->have_previous = true;
+    return EST_OK;
+}
+
+/* ---- the public functions ------------------------------------------------------------- */
+
+int est_estimator_init(EstEstimator *estimator, const EstEstimatorParams *params, double *X)
+{
+    const EstEstimatorParams *p = params;
+    bool enkf = p->filter == EST_FILTER_ENKF;
+    if (p->filter < EST_FILTER_EKF || p->filter > EST_FILTER_ENKF
+        || !(p->max_substep > 0.0 && p->max_substep <= 1e300)
+        || (enkf && (X == NULL || p->ensemble_size < 2 || p->ensemble_size > EST_MAX_MEMBERS))) {
+        return EST_BAD_ARGUMENT;
+    }
+    memset(estimator, 0, sizeof *estimator);
+    estimator->params = *params;
+    estimator->X = enkf ? X : NULL;
+    if (p->filter == EST_FILTER_UKF) {
+        est_ukf_weights(p->ukf_alpha, p->ukf_beta, p->ukf_kappa, &estimator->weights);
+    }
+    return est_estimator_reset(estimator);
+}
+
+/* Estimator.reset */
+int est_estimator_reset(EstEstimator *estimator)
+{
+    EstEstimator *e = estimator;
+    const EstEstimatorParams *p = &e->params;
+    double x0[6], P0[36];
+    int code;
+    memset(&e->gaussian, 0, sizeof e->gaussian);
+    est_normals_init(&e->normals, is_enkf(e) ? p->seed : 0u);
+    initial_state(p, p->attitude0, x0);
+    initial_covariance(p, P0);
+    code = filter_reset(e, x0, P0);
+    est_accelerometer_init(&e->accelerometer, &p->supervision);
+    est_magnetometer_init(&e->magnetometer, &p->supervision);
+    est_rest_init(&e->rest);
+    est_recovery_init(&e->recovery);
+    memset(&e->state, 0, sizeof e->state);
+    e->state.needs_alignment = p->init_from_data;
+    e->state.needs_reference = p->mag_ref_from_data;
+    if (code != EST_OK) {
+        return code;
+    }
+    return set_output(e, 0.0, 0);
+}
+
+/* Estimator.initialize */
+int est_estimator_initialize(EstEstimator *estimator, const double acc[3], const double mag[3],
+                             bool acc_valid, bool mag_valid)
+{
+    int status, mag_status, bits = 0, code = EST_OK;
+    bool acc_ok = est_usable(acc, acc_valid, 0, &status);
+    bool mag_ok = est_usable(mag, mag_valid, 0, &mag_status);
+    if (acc_ok && mag_ok) {
+        code = align(estimator, acc, mag, &bits);
+        status |= bits;
+    }
+    if (code != EST_OK) {
+        return code;
+    }
+    return set_output(estimator, 0.0, status | mag_status);
+}
+
+/* Estimator.step */
+int est_estimator_step(EstEstimator *estimator, const double gyro[3], const double acc[3],
+                       const double mag[3], double dt, bool acc_valid, bool mag_valid)
+{
+    EstEstimator *e = estimator;
+    EstEstimatorState *s = &e->state;
+    const EstSupervisionParams *sp = &e->params.supervision;
+    double u[3], nis = 0.0, step;
+    int count, status = 0, acc_status, mag_status, bits, code = EST_OK;
+    bool saturated, acc_ok, mag_ok;
+    if (!(isfinite(dt) && dt > 0.0)
+        || est_substeps(dt, e->params.max_substep, &count, &step) != EST_OK) {
+        return EST_BAD_ARGUMENT;
+    }
+    /* _screen_gyro: this sample if finite, else the previous one (or the bias estimate) */
+    if (isfinite(gyro[0]) && isfinite(gyro[1]) && isfinite(gyro[2])) {
+        memcpy(u, gyro, sizeof u);
+    } else if (s->have_previous) {
+        memcpy(u, s->previous_gyro, sizeof u);
+        status = EST_STATUS_INPUT_NOT_FINITE;
+    } else {
+        double x[6];
+        code = est_estimator_mean(e, x);
+        if (code != EST_OK) {
+            return code;
+        }
+        memcpy(u, &x[3], sizeof u);
+        status = EST_STATUS_INPUT_NOT_FINITE;
+    }
+    saturated = est_estimator_saturated(e, u);
+    if (saturated) {
+        status |= EST_STATUS_GYRO_SATURATED;
+    }
+    acc_ok = est_usable(acc, acc_valid, EST_STATUS_ACC_REJECTED, &acc_status);
+    mag_ok = est_usable(mag, mag_valid, EST_STATUS_MAG_REJECTED, &mag_status);
+    status |= acc_status | mag_status;
+    if ((s->needs_alignment || s->needs_reference) && acc_ok && mag_ok) {
+        code = align(e, acc, mag, &bits);
+        status |= bits;
+    } else if (s->needs_realignment && !saturated && acc_ok && mag_ok
+               && est_recovery_plausible(sp, acc, mag, e->magnetometer.reference.norm)) {
+        code = realign(e, acc, mag, &bits);
+        status |= bits;
+    }
+    if (code != EST_OK) {
+        return code;
+    }
+    s->needs_realignment = s->needs_realignment || saturated;
+    if (!(status & EST_STATUS_REINITIALIZED)) {
+        code = update(e, u, acc_ok ? acc : NULL, mag_ok ? mag : NULL, dt,
+                      !(status & EST_STATUS_INPUT_NOT_FINITE), &nis, &bits);
+        status |= bits;
+        if (code != EST_OK) {
+            return code;
+        }
+    }
+    code = predict(e, u, dt, !(status & EST_STATUS_REINITIALIZED), saturated);
+    if (code != EST_OK) {
+        return code;
+    }
+    return set_output(e, nis, status);
+}
