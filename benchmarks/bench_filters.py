@@ -10,14 +10,17 @@ no Jacobian), as our CDUKF does. They do what the CDEKF and CDUKF do in a
 generic discrete form (no Joseph form, no gates, no Euler-branch handling, no
 gyro interpolation), so the comparison shows what our step costs relative to
 a well-known implementation. Our filters run through
-``estimator.Estimator.step`` (the FMU's code path).
+``estimator.engine.make_estimator``'s ``step`` (the FMU's code path): the
+compiled core, and for comparison the numpy reference ``Estimator`` in the
+same run.
 
 Two variants of ours say where the accuracy difference comes from:
 "supervision off" (``EstimatorParams.supervision_disabled()``: the plain filter
 of ``PROBLEM.md``) and "no interpolation" (the
 previous step's rotation is not corrected from the held gyro sample to the
 linearly interpolated one, i.e. a plain zero-order hold, as the baselines);
-"neither" has both off.
+"neither" has both off (these three on the numpy reference, which the
+zero-order-hold variant patches).
 
 Samples: the tests' truth generator, 10 s at 100 Hz. Run from the repository
 root: ``python benchmarks/bench_filters.py``; best of ``--repeat`` runs.
@@ -37,7 +40,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 from truth import generate  # noqa: E402
 
-from estimator import Estimator, EstimatorParams  # noqa: E402
+from estimator import EstimatorParams  # noqa: E402
+from estimator.engine import make_estimator  # noqa: E402
 from estimator.metrics import attitude_error_angle  # noqa: E402
 from estimator.model import A, AttitudeModel, held_rate_transition, rotate_attitude  # noqa: E402
 from estimator.rotations import so3_exp  # noqa: E402
@@ -53,11 +57,13 @@ def _model() -> AttitudeModel:
 
 
 def ours(
-    name: str, u: np.ndarray, *, supervised: bool = True, interpolate: bool = True
+    name: str, u: np.ndarray, *, reference: bool = False, supervised: bool = True,
+    interpolate: bool = True,
 ) -> tuple[float, np.ndarray]:
     params = EstimatorParams(filter=name, init_from_data=False, attitude0=(0.1, -0.05, 0.3),
                              bias0=(0.0, 0.0, 0.0))
-    estimator = Estimator(params if supervised else params.supervision_disabled())
+    estimator = make_estimator(params if supervised else params.supervision_disabled(),
+                               reference=reference or not interpolate)
     if not interpolate:
         # Zero-order hold: drop the correction of the previous step's rotation
         # (the ``rotation`` argument of ``predict``, see ``estimator/online.py``).
@@ -140,14 +146,18 @@ def main() -> None:
     truth_next = truth.euler[1:]
     runs = {
         "CDEKF (ours)": lambda: ours("ekf", u),
-        "CDEKF (ours, supervision off)": lambda: ours("ekf", u, supervised=False),
+        "CDEKF (ours, numpy reference)": lambda: ours("ekf", u, reference=True),
+        "CDEKF (ours, supervision off)": lambda: ours("ekf", u, supervised=False,
+                                                      reference=True),
         "CDEKF (ours, no interpolation)": lambda: ours("ekf", u, interpolate=False),
         "CDEKF (ours, neither)": lambda: ours("ekf", u, supervised=False, interpolate=False),
         "filterpy EKF": lambda: filterpy_ekf(u),
         "CDUKF (ours)": lambda: ours("ukf", u),
+        "CDUKF (ours, numpy reference)": lambda: ours("ukf", u, reference=True),
         "CDUKF (ours, no interpolation)": lambda: ours("ukf", u, interpolate=False),
         "filterpy UKF": lambda: filterpy_ukf(u),
         "CDEnKF (ours, 100 members)": lambda: ours("enkf", u),
+        "CDEnKF (ours, numpy reference)": lambda: ours("enkf", u, reference=True),
     }
     print(f"{len(u)} steps per run, best of {args.repeat}; RMSE after 2 s")
     print(f"{'filter':>31}  {'us/step':>8}  {'att RMSE deg':>12}")

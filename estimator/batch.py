@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .online import Estimator
+from .engine import make_estimator
 from .params import EstimatorParams
 
 
@@ -46,6 +46,7 @@ def run_batch(
     mag_valid: np.ndarray | None = None,
     *,
     keep_covariance: bool = False,
+    reference: bool = False,
 ) -> BatchResult:
     """Estimate attitude and bias over a sequence of samples.
 
@@ -56,6 +57,8 @@ def run_batch(
     gyro : (N, 3) rad/s; acc : (N, 3) m/s^2; mag : (N, 3) uT; all body axes.
     acc_valid, mag_valid : (N,) bool, optional per-sample validity (default all true).
     keep_covariance : also return the full covariance of every estimate.
+    reference : run the numpy ``Estimator`` even when the compiled core is available
+        (``engine.make_estimator``; both give the same estimates within 1e-9).
 
     The samples at ``time[i]`` are processed by the step from ``time[i]`` to
     ``time[i + 1]``; the last sample's accelerometer and magnetometer would
@@ -69,7 +72,7 @@ def run_batch(
     acc_valid = np.ones(n, bool) if acc_valid is None else np.asarray(acc_valid, bool)
     mag_valid = np.ones(n, bool) if mag_valid is None else np.asarray(mag_valid, bool)
 
-    estimator = Estimator(params)
+    estimator = make_estimator(params, reference=reference)
     outputs = [estimator.initialize(acc[0], mag[0], acc_valid[0], mag_valid[0])]
     for i in range(n - 1):
         dt = time[i + 1] - time[i]

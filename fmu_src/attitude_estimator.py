@@ -1,11 +1,14 @@
 """AttitudeEstimator.fmu: the estimator library behind the FMI 2.0 interface of INTERFACE.md.
 
 The variables are ``estimator.variables.VARIABLES``, declared in one loop.
-``doStep(t, h)`` is ``estimator.Estimator.step`` with the inputs set at
+``doStep(t, h)`` is ``Estimator.step`` with the inputs set at
 ``t``: the accelerometer and magnetometer update at ``t``, then propagation
 to ``t + h`` with the gyro sample held; the outputs after it describe
 ``t + h``. ``exitInitializationMode`` validates the parameters and aligns
 from the inputs set during initialisation when ``init_from_data`` is on.
+It steps in the estimator's C core (``estimator.engine.make_estimator``);
+when that library does not load, it runs the numpy reference (slower, the
+same results within 1e-9) and logs a warning saying so.
 """
 
 from __future__ import annotations
@@ -16,8 +19,10 @@ from typing import Any
 import numpy as np
 from fmu_support import DocumentedSlave, logged
 from pythonfmu import DefaultExperiment
+from pythonfmu.enums import Fmi2Status
 
-from estimator import OUTPUT_NAMES, Estimator, EstimatorParams
+from estimator import OUTPUT_NAMES, EstimatorParams
+from estimator.engine import fallback_reason, make_estimator
 from estimator.params import from_fmu
 from estimator.variables import INPUTS, PARAMETERS, VARIABLES
 
@@ -39,7 +44,7 @@ class AttitudeEstimator(DocumentedSlave):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
-        self._estimator: Estimator | None = None
+        self._estimator: Any = None  # Estimator or CompiledEstimator (engine.make_estimator)
         self.declare(VARIABLES)
 
     def params(self) -> EstimatorParams:
@@ -57,7 +62,11 @@ class AttitudeEstimator(DocumentedSlave):
 
     @logged
     def exit_initialization_mode(self) -> None:
-        self._estimator = Estimator(self.params())
+        self._estimator = make_estimator(self.params())
+        reason = fallback_reason()
+        if reason is not None:
+            self.log(f"AttitudeEstimator runs on the numpy reference (slower, same results): "
+                     f"{reason}", Fmi2Status.warning)
         _, acc, mag = self._samples()
         self._publish(self._estimator.initialize(acc, mag, self.acc_valid, self.mag_valid))
 
@@ -78,5 +87,5 @@ class AttitudeEstimator(DocumentedSlave):
         if state is None:
             self._estimator = None
             return
-        self._estimator = Estimator(self.params())
+        self._estimator = make_estimator(self.params())
         self._estimator.set_state(state)
