@@ -3,7 +3,8 @@
 For each filter, the same samples (10 s of the tests' truth generator at
 100 Hz) are processed by
 
-- the baseline: ``estimator.Estimator.step`` called directly;
+- the baseline: the library's step called directly (``engine.make_estimator``,
+  the compiled core the FMU runs too);
 - the estimator FMU stepped from fmpy (``cosim.fmu.Slave``: set the nine
   inputs, ``doStep``, get the 13 Real outputs and ``status``), as the master does;
 
@@ -32,12 +33,13 @@ from truth import generate  # noqa: E402
 from cosim.estimator_io import ESTIMATE, SENSORS  # noqa: E402
 from cosim.fmu import Slave, exit_process  # noqa: E402
 from cosim.master import ensure_fmus  # noqa: E402
-from estimator import FILTERS, Estimator, EstimatorParams  # noqa: E402
+from estimator import FILTERS, EstimatorParams  # noqa: E402
+from estimator.engine import make_estimator  # noqa: E402
 from estimator.variables import FILTER_CODES  # noqa: E402
 
 
 def library(name: str, u: np.ndarray, dt: float) -> float:
-    estimator = Estimator(EstimatorParams(filter=name))
+    estimator = make_estimator(EstimatorParams(filter=name))
     estimator.initialize(u[0, 3:6], u[0, 6:9])
     start = time.perf_counter()
     for row in u:
@@ -97,17 +99,17 @@ def main() -> None:
     u = np.hstack([truth.gyro, truth.acc, truth.mag])
     estimator_fmu, _ = ensure_fmus()
     print(f"{len(u)} steps per run, best of {args.repeat}")
-    print(f"baseline: do-nothing pythonfmu slave, same I/O: "
-          f"{min(floor(u, 0.01) for _ in range(args.repeat)) * 1e6:.1f} us per step")
+    base = min(floor(u, 0.01) for _ in range(args.repeat))
+    print(f"baseline: do-nothing pythonfmu slave, same I/O: {base * 1e6:.1f} us per step")
     print(f"{'filter':>6}  {'library us':>10}  {'FMU us':>8}  {'overhead us':>11}  "
-          f"{'instantiate+init s':>18}")
+          f"{'FMU / baseline':>14}  {'instantiate+init s':>18}")
     for name in FILTERS:
         lib = min(library(name, u, 0.01) for _ in range(args.repeat))
         runs = [fmu(estimator_fmu, name, u, 0.01) for _ in range(args.repeat)]
         per_step = min(r[0] for r in runs)
         setup = max(r[1] for r in runs)
         print(f"{name:>6}  {lib * 1e6:10.1f}  {per_step * 1e6:8.1f}  "
-              f"{(per_step - lib) * 1e6:11.1f}  {setup:18.3f}")
+              f"{(per_step - lib) * 1e6:11.1f}  {per_step / base:14.2f}  {setup:18.3f}")
 
 
 if __name__ == "__main__":

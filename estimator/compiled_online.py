@@ -353,8 +353,8 @@ class CompiledEstimator:
         """
         if not (math.isfinite(dt) and dt > 0):
             raise ValueError(f"dt must be a finite number > 0, got {dt!r}")
-        for row, value in zip(self._inputs, (gyro, acc, mag), strict=True):
-            row[:] = np.asarray(value, dtype=float).reshape(3)
+        inputs = self._inputs  # numpy's row assignment checks the shapes and converts
+        inputs[0], inputs[1], inputs[2] = gyro, acc, mag
         code = self._lib.est_estimator_step(self._pointer, *self._input_pointers, float(dt),
                                             bool(acc_valid), bool(mag_valid))
         if code == compiled.BAD_ARGUMENT:
