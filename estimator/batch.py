@@ -73,15 +73,6 @@ def run_batch(
     mag_valid = np.ones(n, bool) if mag_valid is None else np.asarray(mag_valid, bool)
 
     estimator = make_estimator(params, reference=reference)
-    outputs = [estimator.initialize(acc[0], mag[0], acc_valid[0], mag_valid[0])]
-    for i in range(n - 1):
-        dt = time[i + 1] - time[i]
-        outputs.append(estimator.step(gyro[i], acc[i], mag[i], dt, acc_valid[i], mag_valid[i]))
-    return BatchResult(
-        time=time,
-        x=np.array([o.x for o in outputs]),
-        std=np.array([o.std for o in outputs]),
-        nis=np.array([o.nis for o in outputs]),
-        status=np.array([o.status for o in outputs], dtype=np.int64),
-        P=np.array([o.P for o in outputs]) if keep_covariance else None,
-    )
+    x, P, nis, status = estimator.run(time, gyro, acc, mag, acc_valid, mag_valid)
+    return BatchResult(time=time, x=x, std=np.sqrt(np.diagonal(P, axis1=1, axis2=2)), nis=nis,
+                       status=status, P=P if keep_covariance else None)

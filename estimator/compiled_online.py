@@ -72,6 +72,8 @@ _V3 = c_double * 3
 _V6 = c_double * 6
 _M66 = _V6 * 6
 _DOUBLES = POINTER(c_double)
+_BOOLS = POINTER(c_bool)
+_INTS = POINTER(c_int)
 
 
 class NormalsRecord(ctypes.Structure):
@@ -154,6 +156,8 @@ SIGNATURES: dict[str, tuple[list[Any], Any]] = {
     "est_estimator_initialize": ([_EST, _DOUBLES, _DOUBLES, c_bool, c_bool], c_int),
     "est_estimator_step": ([_EST, _DOUBLES, _DOUBLES, _DOUBLES, c_double, c_bool, c_bool],
                            c_int),
+    "est_estimator_run": ([_EST, c_int, _DOUBLES, _DOUBLES, _DOUBLES, _DOUBLES, _BOOLS, _BOOLS,
+                           _DOUBLES, _DOUBLES, _DOUBLES, _INTS, POINTER(c_int)], c_int),
     "est_estimator_mean": ([_EST, _DOUBLES], c_int),
     "est_estimator_covariance": ([_EST, _DOUBLES], c_int),
     "est_estimator_saturated": ([_EST, _DOUBLES], c_bool),
@@ -362,6 +366,35 @@ class CompiledEstimator:
                              f"max_substep = {self.params.max_substep!r} s")
         self._check(code, "estimator step")
         return self.output
+
+    def run(self, time: np.ndarray, gyro: np.ndarray, acc: np.ndarray, mag: np.ndarray,
+            acc_valid: np.ndarray, mag_valid: np.ndarray
+            ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``Estimator.run``: the whole sequence in one call into the core (``est_estimator_run``).
+
+        Returns ``x`` (n, 6), ``P`` (n, 6, 6), ``nis`` (n,), ``status`` (n,); row
+        ``i`` is the estimate at ``time[i]``.
+        """
+        n = len(time)
+        time = np.ascontiguousarray(time, dtype=float)
+        gyro, acc, mag = (np.ascontiguousarray(v, dtype=float).reshape(n, 3)
+                          for v in (gyro, acc, mag))
+        acc_valid, mag_valid = (np.ascontiguousarray(v, dtype=np.bool_).reshape(n)
+                                for v in (acc_valid, mag_valid))
+        x, P, nis = np.empty((n, 6)), np.empty((n, 6, 6)), np.empty(n)
+        status, rows = np.empty(n, dtype=np.intc), c_int(0)
+        code = self._lib.est_estimator_run(
+            self._pointer, n, *(compiled.pointer(v) for v in (time, gyro, acc, mag)),
+            *(v.ctypes.data_as(_BOOLS) for v in (acc_valid, mag_valid)),
+            *(compiled.pointer(v) for v in (x, P, nis)), status.ctypes.data_as(_INTS),
+            ctypes.byref(rows))
+        if code == compiled.BAD_ARGUMENT:
+            start = float(time[rows.value - 1])
+            raise ValueError(f"step {rows.value} from t = {start!r} s: dt needs more than "
+                             f"{EST_MAX_SUBSTEPS} substeps of max_substep = "
+                             f"{self.params.max_substep!r} s")
+        self._check(code, "estimator run")
+        return x, P, nis, status.astype(np.int64)
 
     def saturated(self, u: np.ndarray) -> bool:
         """Whether a component of the gyro sample ``u`` (rad/s) is beyond 99 % of ``gyro_range``."""

@@ -248,6 +248,24 @@ class Estimator:
         self._set_output(nis, status)
         return self.output
 
+    def run(self, time: np.ndarray, gyro: np.ndarray, acc: np.ndarray, mag: np.ndarray,
+            acc_valid: np.ndarray, mag_valid: np.ndarray
+            ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``initialize`` with the samples at ``time[0]``, then ``step`` over each interval.
+
+        The samples at ``time[i]`` (``(n, 3)`` arrays, units of ``step``; ``(n,)``
+        validity flags) make the step to ``time[i + 1]``. Returns ``x`` (n, 6),
+        ``P`` (n, 6, 6), ``nis`` (n,) and ``status`` (n,): row ``i`` is the
+        estimate at ``time[i]`` (``batch.run_batch``).
+        """
+        outputs = [self.initialize(acc[0], mag[0], acc_valid[0], mag_valid[0])]
+        for i in range(len(time) - 1):
+            outputs.append(self.step(gyro[i], acc[i], mag[i], time[i + 1] - time[i],
+                                     acc_valid[i], mag_valid[i]))
+        return (np.array([o.x for o in outputs]), np.array([o.P for o in outputs]),
+                np.array([o.nis for o in outputs]),
+                np.array([o.status for o in outputs], dtype=np.int64))
+
     def _screen_gyro(self, gyro: np.ndarray) -> tuple[np.ndarray, Status]:
         """The gyro sample to use: this one if finite, else the previous one (or the bias)."""
         if np.all(np.isfinite(gyro)):

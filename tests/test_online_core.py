@@ -706,3 +706,41 @@ def test_online_core_is_clean_under_valgrind_memcheck(debug_driver, steps, membe
     assert result.stdout.startswith("ok "), result.stdout
     assert "ERROR SUMMARY: 0 errors" in result.stderr, result.stderr[-3000:]
     assert "definitely lost" not in result.stderr or "definitely lost: 0 bytes" in result.stderr
+
+
+# --- whole sequences: run_batch on the core (est_estimator_run) -------------------------------
+
+
+@pytest.mark.parametrize("kind", FILTERS)
+def test_run_batch_on_the_core_equals_the_reference(core, kind):
+    """``run_batch`` (one ``est_estimator_run`` call) and its numpy reference, gaps included."""
+    from estimator import run_batch
+
+    truth = generate(1, duration=20.0)
+    acc, mag = truth.acc.copy(), truth.mag.copy()
+    acc[300:320] = np.nan
+    mag[500:600] = 0.0
+    mag_valid = np.ones(len(truth.time), bool)
+    mag_valid[700:750] = False
+    runs = [run_batch(EstimatorParams(filter=kind), truth.time, truth.gyro, acc, mag,
+                      None, mag_valid, keep_covariance=True, reference=reference)
+            for reference in (False, True)]
+    compiled_run, reference_run = runs
+    np.testing.assert_array_equal(compiled_run.status, reference_run.status)
+    assert reference_run.status.any()  # the gaps were flagged
+    assert np.abs(compiled_run.x - reference_run.x).max() < TOL
+    assert np.abs(compiled_run.std - reference_run.std).max() < TOL
+    assert (np.abs(compiled_run.P - reference_run.P).max()
+            < TOL * np.abs(reference_run.P).max())
+    assert np.abs(compiled_run.nis - reference_run.nis).max() < TOL * max(
+        1.0, np.abs(reference_run.nis).max())
+
+
+def test_run_stops_at_a_step_the_core_refuses(core):
+    """A step needing more than ``EST_MAX_SUBSTEPS`` substeps: ``ValueError`` naming it."""
+    from estimator import run_batch
+
+    time = np.array([0.0, 0.01, 1e5])
+    samples = np.tile([[0.0, 0.0, 9.81]], (3, 1))
+    with pytest.raises(ValueError, match="step 2 from t = 0.01 s"):
+        run_batch(EstimatorParams(), time, np.zeros((3, 3)), samples, samples + [0, 20, -55])

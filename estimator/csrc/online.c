@@ -672,3 +672,48 @@ int est_estimator_step(EstEstimator *estimator, const double gyro[3], const doub
     }
     return set_output(e, nis, status);
 }
+
+/* Copies the output of the last operation into row i of the run's arrays. */
+static void store_output(const EstEstimatorState *s, int i, double *x, double *P, double *nis,
+                         int *status)
+{
+    memcpy(&x[6 * i], s->output_x, sizeof s->output_x);
+    memcpy(&P[36 * i], s->output_P, sizeof s->output_P);
+    nis[i] = s->output_nis;
+    status[i] = s->output_status;
+}
+
+/*
+ * Estimator.run (batch.run_batch's loop): initialize with the samples at time[0],
+ * then one step per interval time[i + 1] - time[i] with the samples at time[i];
+ * row i of the outputs is the estimate at time[i]. Samples are n x 3 row-major,
+ * P is n x 36. Stops at the first step that fails and returns its code, with
+ * *rows the number of rows written.
+ */
+int est_estimator_run(EstEstimator *estimator, int n, const double *time, const double *gyro,
+                      const double *acc, const double *mag, const bool *acc_valid,
+                      const bool *mag_valid, double *x, double *P, double *nis, int *status,
+                      int *rows)
+{
+    int i, code;
+    *rows = 0;
+    if (n < 1) {
+        return EST_BAD_ARGUMENT;
+    }
+    code = est_estimator_initialize(estimator, acc, mag, acc_valid[0], mag_valid[0]);
+    if (code != EST_OK) {
+        return code;
+    }
+    store_output(&estimator->state, 0, x, P, nis, status);
+    *rows = 1;
+    for (i = 0; i + 1 < n; i++) {
+        code = est_estimator_step(estimator, &gyro[3 * i], &acc[3 * i], &mag[3 * i],
+                                  time[i + 1] - time[i], acc_valid[i], mag_valid[i]);
+        if (code != EST_OK) {
+            return code;
+        }
+        store_output(&estimator->state, i + 1, x, P, nis, status);
+        *rows = i + 2;
+    }
+    return EST_OK;
+}

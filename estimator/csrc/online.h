@@ -145,6 +145,18 @@ int est_estimator_initialize(EstEstimator *estimator, const double acc[3], const
 int est_estimator_step(EstEstimator *estimator, const double gyro[3], const double acc[3],
                        const double mag[3], double dt, bool acc_valid, bool mag_valid);
 
+/*
+ * Estimator.run (the loop of batch.run_batch): initialize with the samples at
+ * time[0], then est_estimator_step over each interval time[i + 1] - time[i]
+ * with the samples at time[i]. Row i of x (n x 6), P (n x 36), nis and status
+ * is the output at time[i]. Samples are n x 3 row-major. Returns the first
+ * failing step's code, *rows the number of rows written.
+ */
+int est_estimator_run(EstEstimator *estimator, int n, const double *time, const double *gyro,
+                      const double *acc, const double *mag, const bool *acc_valid,
+                      const bool *mag_valid, double *x, double *P, double *nis, int *status,
+                      int *rows);
+
 /* The filter's mean (AttitudeFilter.mean), without the forecast variance of the output. */
 int est_estimator_mean(const EstEstimator *estimator, double x[6]);
 
