@@ -158,6 +158,7 @@ SIGNATURES: dict[str, tuple[list[Any], Any]] = {
                            c_int),
     "est_estimator_run": ([_EST, c_int, _DOUBLES, _DOUBLES, _DOUBLES, _DOUBLES, _BOOLS, _BOOLS,
                            _DOUBLES, _DOUBLES, _DOUBLES, _INTS, POINTER(c_int)], c_int),
+    "est_estimator_output_values": ([_EST, _DOUBLES], None),
     "est_estimator_mean": ([_EST, _DOUBLES], c_int),
     "est_estimator_covariance": ([_EST, _DOUBLES], c_int),
     "est_estimator_saturated": ([_EST, _DOUBLES], c_bool),
@@ -272,6 +273,9 @@ class CompiledEstimator:
         self._output_P = np.ctypeslib.as_array(state.output_P)
         self._inputs = np.zeros((3, 3))  # gyro, acc, mag of a step, and their pointers
         self._input_pointers = [compiled.pointer(row) for row in self._inputs]
+        self._flat_inputs = self._inputs.reshape(9)  # a view: step_values fills it at once
+        self._values = np.zeros(14)
+        self._values_pointer = compiled.pointer(self._values)
         self._check(self._lib.est_estimator_init(
             self._pointer, ctypes.byref(EstimatorParamsRecord.of(params)),
             compiled.pointer(self._X) if self._enkf else None), "estimator init")
@@ -355,17 +359,34 @@ class CompiledEstimator:
         dt : s, time to the next communication point (> 0).
         acc_valid, mag_valid : false skips that sensor's update.
         """
-        if not (math.isfinite(dt) and dt > 0):
-            raise ValueError(f"dt must be a finite number > 0, got {dt!r}")
         inputs = self._inputs  # numpy's row assignment checks the shapes and converts
         inputs[0], inputs[1], inputs[2] = gyro, acc, mag
+        self._advance(dt, acc_valid, mag_valid)
+        return self.output
+
+    def _advance(self, dt: float, acc_valid: bool, mag_valid: bool) -> None:
+        """One ``est_estimator_step`` with the samples in the input buffer."""
+        if not (math.isfinite(dt) and dt > 0):
+            raise ValueError(f"dt must be a finite number > 0, got {dt!r}")
         code = self._lib.est_estimator_step(self._pointer, *self._input_pointers, float(dt),
                                             bool(acc_valid), bool(mag_valid))
         if code == compiled.BAD_ARGUMENT:
             raise ValueError(f"dt = {dt!r} s needs more than {EST_MAX_SUBSTEPS} substeps of "
                              f"max_substep = {self.params.max_substep!r} s")
         self._check(code, "estimator step")
-        return self.output
+
+    def step_values(self, samples: np.ndarray, dt: float, acc_valid: bool = True,
+                    mag_valid: bool = True) -> list[float | int]:
+        """``Estimator.step_values``: nine samples in, the 14 ``Output.values()`` out.
+
+        The FMU's ``doStep`` path: one copy in, one C call, one list out.
+        """
+        self._flat_inputs[:] = samples
+        self._advance(dt, acc_valid, mag_valid)
+        self._lib.est_estimator_output_values(self._pointer, self._values_pointer)
+        values = self._values.tolist()
+        values[13] = int(values[13])
+        return values
 
     def run(self, time: np.ndarray, gyro: np.ndarray, acc: np.ndarray, mag: np.ndarray,
             acc_valid: np.ndarray, mag_valid: np.ndarray

@@ -248,6 +248,15 @@ class Estimator:
         self._set_output(nis, status)
         return self.output
 
+    def step_values(self, samples: np.ndarray, dt: float, acc_valid: bool = True,
+                    mag_valid: bool = True) -> list[float | int]:
+        """``step`` with the nine samples ``[gyro, acc, mag]`` in one array; ``Output.values()``.
+
+        The FMU's ``doStep``: its inputs in, its 14 outputs out.
+        """
+        return self.step(samples[:3], samples[3:6], samples[6:9], dt, acc_valid,
+                         mag_valid).values()
+
     def run(self, time: np.ndarray, gyro: np.ndarray, acc: np.ndarray, mag: np.ndarray,
             acc_valid: np.ndarray, mag_valid: np.ndarray
             ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:

@@ -56,9 +56,9 @@ class AttitudeEstimator(DocumentedSlave):
         u = np.array(_read_inputs(self), dtype=float)
         return u[:3], u[3:6], u[6:]
 
-    def _publish(self, output) -> None:
+    def _publish(self, values: list[float | int]) -> None:
         # Plain attributes (no properties): one dict update instead of 14 setattr calls.
-        self.__dict__.update(zip(OUTPUT_NAMES, output.values(), strict=True))
+        self.__dict__.update(zip(OUTPUT_NAMES, values, strict=True))
 
     @logged
     def exit_initialization_mode(self) -> None:
@@ -68,16 +68,15 @@ class AttitudeEstimator(DocumentedSlave):
             self.log(f"AttitudeEstimator runs on the numpy reference (slower, same results): "
                      f"{reason}", Fmi2Status.warning)
         _, acc, mag = self._samples()
-        self._publish(self._estimator.initialize(acc, mag, self.acc_valid, self.mag_valid))
+        self._publish(self._estimator.initialize(acc, mag, self.acc_valid, self.mag_valid)
+                      .values())
 
     @logged
     def do_step(self, current_time: float, step_size: float) -> bool:
         if self._estimator is None:
             raise RuntimeError("doStep before exitInitializationMode")
-        gyro, acc, mag = self._samples()
-        self._publish(
-            self._estimator.step(gyro, acc, mag, step_size, self.acc_valid, self.mag_valid)
-        )
+        self._publish(self._estimator.step_values(_read_inputs(self), step_size,
+                                                  self.acc_valid, self.mag_valid))
         return True
 
     def get_model_state(self) -> Any:

@@ -744,3 +744,25 @@ def test_run_stops_at_a_step_the_core_refuses(core):
     samples = np.tile([[0.0, 0.0, 9.81]], (3, 1))
     with pytest.raises(ValueError, match="step 2 from t = 0.01 s"):
         run_batch(EstimatorParams(), time, np.zeros((3, 3)), samples, samples + [0, 20, -55])
+
+
+@pytest.mark.parametrize("kind", FILTERS)
+def test_step_values_is_step_then_output_values(core, kind):
+    """The FMU's ``doStep`` path (``step_values``) gives ``step(...).values()`` on both paths."""
+    from estimator.online import Estimator
+
+    truth = generate(2, duration=3.0)
+    samples = np.hstack([truth.gyro, truth.acc, truth.mag])
+    samples[50:60, 3:6] = np.nan
+    params = EstimatorParams(filter=kind)
+    by_values = [CompiledEstimator(params), Estimator(params)]
+    by_step = [CompiledEstimator(params), Estimator(params)]
+    for estimator in by_values + by_step:
+        estimator.initialize(samples[0, 3:6], samples[0, 6:9])
+    for row in samples[:-1]:
+        values = [e.step_values(tuple(row), 0.01) for e in by_values]
+        expected = [e.step(row[:3], row[3:6], row[6:9], 0.01).values() for e in by_step]
+        assert values[0] == expected[0]  # the same C calls: bit for bit
+        assert values[1] == expected[1]
+        assert type(values[0][13]) is int and values[0][13] == values[1][13]
+        np.testing.assert_allclose(values[0][:13], values[1][:13], rtol=TOL, atol=TOL)

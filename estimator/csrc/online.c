@@ -717,3 +717,19 @@ int est_estimator_run(EstEstimator *estimator, int n, const double *time, const 
     }
     return EST_OK;
 }
+
+/*
+ * Output.values(): the 14 FMU outputs of the last operation in OUTPUT_NAMES order,
+ * x (rad, rad/s), the one-sigma sqrt(P_ii), nis, and the status bits as a double.
+ */
+void est_estimator_output_values(const EstEstimator *estimator, double values[14])
+{
+    const EstEstimatorState *s = &estimator->state;
+    int i;
+    for (i = 0; i < 6; i++) {
+        values[i] = s->output_x[i];
+        values[6 + i] = sqrt(s->output_P[i][i]);
+    }
+    values[12] = s->output_nis;
+    values[13] = (double)s->output_status;
+}

@@ -157,6 +157,12 @@ int est_estimator_run(EstEstimator *estimator, int n, const double *time, const 
                       const bool *mag_valid, double *x, double *P, double *nis, int *status,
                       int *rows);
 
+/*
+ * Output.values(): the 14 outputs of the last operation in OUTPUT_NAMES order: x,
+ * the one-sigma sqrt(P_ii) of the output covariance, nis, status (as a double).
+ */
+void est_estimator_output_values(const EstEstimator *estimator, double values[14]);
+
 /* The filter's mean (AttitudeFilter.mean), without the forecast variance of the output. */
 int est_estimator_mean(const EstEstimator *estimator, double x[6]);
 
