@@ -41,11 +41,11 @@ ABLATION = {
 }
 
 
-def run(params: EstimatorParams, recording):
-    """``run_batch`` (the FMU's own code) over one recording."""
+def run(params: EstimatorParams, recording, reference: bool = False):
+    """``run_batch`` (the FMU's own code) over one recording; ``reference``: the numpy one."""
     s = recording.sensors
     return run_batch(params, recording.time, s[:, :3], s[:, 3:6], s[:, 6:],
-                     recording.acc_valid, recording.mag_valid)
+                     recording.acc_valid, recording.mag_valid, reference=reference)
 
 
 def score(params: EstimatorParams, recording) -> tuple[dict[str, float], float]:
