@@ -4,7 +4,10 @@
 one ``AE_VR_<NAME>`` value reference per variable and, for each parameter, its
 start value and range as a row of ``AE_PARAMETERS`` (name, value reference,
 start, lowest, highest, which bounds are exclusive, ``+-HUGE_VAL`` where
-unbounded). ``python -m fmu_src.c_header OUT.h`` writes it to a file.
+unbounded), and for every variable a row of ``AE_VARIABLES`` in value-reference
+order (name, type ``'R'``/``'I'``/``'B'``, causality ``'i'``/``'o'``/``'p'``,
+start, and the allowed values in the words of ``Variable.valid_range``, which
+error messages quote). ``python -m fmu_src.c_header OUT.h`` writes it to a file.
 """
 
 from __future__ import annotations
@@ -25,6 +28,15 @@ def _row(v: Variable) -> str:
     return (f'    {{"{v.name}", {v.vr}, {_number(v.start, "0.0")}, '
             f'{_number(v.low, "-HUGE_VAL")}, {_number(v.high, "HUGE_VAL")}, '
             f'{int(v.low_open)}, {int(v.high_open)}}},')
+
+
+def _c_string(text: str) -> str:
+    return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
+
+
+def _variable_row(v: Variable) -> str:
+    return (f"    {{{_c_string(v.name)}, '{v.type[0]}', '{v.causality[0]}', "
+            f"{_number(v.start, '0.0')}, {_c_string(v.valid_range())}}},")
 
 
 def header() -> str:
@@ -49,6 +61,19 @@ def header() -> str:
         "",
         "static const ae_parameter AE_PARAMETERS[AE_N_PARAMETERS] = {",
         *(_row(v) for v in PARAMETERS),
+        "};",
+        "",
+        "typedef struct {",
+        "    const char *name;",
+        "    char type;       /* 'R' Real, 'I' Integer, 'B' Boolean */",
+        "    char causality;  /* 'i' input, 'o' output, 'p' parameter */",
+        "    double start;",
+        "    const char *valid;  /* the allowed values in words (Variable.valid_range) */",
+        "} ae_variable;",
+        "",
+        "/* Indexed by value reference (0 .. AE_N_VARIABLES - 1, no gaps). */",
+        "static const ae_variable AE_VARIABLES[AE_N_VARIABLES] = {",
+        *(_variable_row(v) for v in VARIABLES),
         "};",
         "",
         "#endif",
