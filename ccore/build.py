@@ -77,6 +77,22 @@ def compile_library(package: Path, dest: Path, tag: str) -> Path:
     return output
 
 
+def compile_files(folder: Path, names: Sequence[str], output: Path, tag: str,
+                  extra_flags: Sequence[str] = ()) -> Path:
+    """Compile the C files ``names`` of ``folder`` (given relative to it) into the shared
+    library ``output`` for ``tag``, with the flags of ``compile_library``; returns ``output``.
+
+    Raises as ``compile_library`` does.
+    """
+    cc = compiler(tag)
+    if cc is None:
+        raise FileNotFoundError(f"no C compiler for {tag} (tried {_GCC.get(tag)}, gcc)")
+    command = [cc, *CFLAGS, *_LINK[tag], *extra_flags, "-shared", "-s",
+               "-o", str(Path(output).resolve()), *names, "-lm"]
+    subprocess.run(command, cwd=folder, check=True, capture_output=True, text=True)
+    return Path(output)
+
+
 def extensions(root: Path) -> list[Extension]:
     """One optional ``Extension`` per package of ``root`` with a ``csrc/`` folder."""
     tag = platform_tag()

@@ -172,8 +172,10 @@ def make_parser() -> argparse.ArgumentParser:
     build = commands.add_parser("build", help="build both FMUs",
                                 description="Build AttitudeEstimator.fmu and DronePlant.fmu.")
     build.add_argument("--dest", type=Path, default=None, help="folder (default: dist/)")
-    validate = commands.add_parser("validate", help="validate both FMUs with fmpy",
-                                   description="fmpy validation of both FMUs (built if needed).")
+    validate = commands.add_parser("validate", help="validate all FMUs with fmpy",
+                                   description="fmpy validation of AttitudeEstimator.fmu, "
+                                   "DronePlant.fmu and AttitudeEstimatorNative.fmu (built if "
+                                   "needed).")
     validate.add_argument("--fmu-dir", type=Path, default=None, help="folder (default: dist/)")
     return parser
 
@@ -350,7 +352,9 @@ def _validate(args: argparse.Namespace) -> int:
     from fmpy.validation import validate_fmu
 
     problems = 0
-    for path in _fmus(args.fmu_dir):
+    estimator, plant = _fmus(args.fmu_dir)
+    native = estimator.with_name("AttitudeEstimatorNative.fmu")  # built with them
+    for path in (estimator, plant, native):
         found = validate_fmu(str(path))
         problems += len(found)
         print(f"{path}: " + ("no problems" if not found else f"{len(found)} problem(s)"))

@@ -1,4 +1,6 @@
-"""Build ``AttitudeEstimator.fmu``, ``DronePlant.fmu`` and ``DroneAttitude.ssp`` reproducibly.
+"""Build ``AttitudeEstimator.fmu``, ``DronePlant.fmu``, ``DroneAttitude.ssp`` and
+``AttitudeEstimatorNative.fmu`` (``native_build.py``: the C core with a C FMI wrapper, no
+Python) reproducibly.
 
 Each FMU is pythonfmu's build of one slave module, bundled with
 ``fmu_support.py``, ``ccore/`` (the compiled-core loader) and the library it
@@ -26,6 +28,7 @@ from pythonfmu import FmuBuilder
 
 from ccore import build as cbuild
 
+from . import native_build
 from .archive import write_zip
 from .ssp import write_ssp
 
@@ -67,11 +70,13 @@ FMUS = (
 
 
 def build(dest: Path | str = ROOT / "dist") -> list[Path]:
-    """Build both FMUs and the SSP of the coupled system into ``dest``; returns their paths."""
+    """Build both FMUs, the SSP of the coupled system and the native estimator FMU into
+    ``dest``; returns their paths."""
     dest = Path(dest)
     dest.mkdir(parents=True, exist_ok=True)
     estimator, plant = (build_one(spec, dest) for spec in FMUS)
-    return [estimator, plant, write_ssp(estimator, plant, dest / SSP_NAME)]
+    return [estimator, plant, write_ssp(estimator, plant, dest / SSP_NAME),
+            native_build.build_native(dest)]
 
 
 def build_one(spec: FmuSpec, dest: Path) -> Path:
@@ -118,7 +123,7 @@ def _repack(raw: Path, target: Path, requirements: str) -> None:
 def is_stale(dest: Path | str = ROOT / "dist") -> bool:
     """True when an FMU in ``dest`` is missing or older than one of its sources."""
     dest = Path(dest)
-    if not (dest / SSP_NAME).exists():
+    if not (dest / SSP_NAME).exists() or native_build.is_stale(dest):
         return True
     for spec in FMUS:
         fmu = dest / f"{spec.model}.fmu"

@@ -11,6 +11,7 @@ continuous, Integer and Boolean ones discrete; outputs change only in
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from xml.etree.ElementTree import Element, SubElement, indent, tostring
 
 from estimator.variables import VARIABLES, Variable
@@ -31,17 +32,39 @@ def _text(v: Variable, value: float | int | bool) -> str:
     return repr(int(value)) if v.type == "Integer" else repr(float(value))
 
 
-def model_description(model_identifier: str, guid: str, description: str) -> bytes:
-    """The XML text (UTF-8) for an FMU of this identifier and GUID."""
+def model_description(model_identifier: str, guid: str, description: str, *,
+                      source_files: Sequence[str] = (), log_categories: Sequence[str] = (),
+                      default_experiment: Mapping[str, float] | None = None,
+                      attributes: Mapping[str, str] | None = None) -> bytes:
+    """The XML text (UTF-8) for an FMU of this identifier and GUID.
+
+    Optional: ``source_files`` (the C files under ``sources/`` to compile, as FMI 2.0's
+    ``<SourceFiles>``), ``log_categories`` (names of ``<LogCategories>``),
+    ``default_experiment`` (``startTime``, ``stopTime``, ``stepSize``, ... in s) and further
+    ``attributes`` of the root element (``author``, ``version``, ``license``).
+    """
     root = Element("fmiModelDescription", fmiVersion="2.0", modelName=model_identifier,
                    guid=guid, description=description, generationTool="drone-attitude-fmu",
-                   variableNamingConvention="flat", numberOfEventIndicators="0")
-    SubElement(root, "CoSimulation", modelIdentifier=model_identifier, **CAPABILITIES)
+                   variableNamingConvention="flat", numberOfEventIndicators="0",
+                   **dict(attributes or {}))
+    cosimulation = SubElement(root, "CoSimulation", modelIdentifier=model_identifier,
+                              **CAPABILITIES)
+    if source_files:
+        files = SubElement(cosimulation, "SourceFiles")
+        for name in source_files:
+            SubElement(files, "File", name=name)
     units = SubElement(root, "UnitDefinitions")
     for name in sorted({v.unit for v in VARIABLES if v.unit}):
         unit = SubElement(units, "Unit", name=name)
         if UNITS[name]:  # no SI base-unit form (rad/s/sqrt(Hz), "1"): name only
             SubElement(unit, "BaseUnit", UNITS[name])
+    if log_categories:
+        categories = SubElement(root, "LogCategories")
+        for name in log_categories:
+            SubElement(categories, "Category", name=name)
+    if default_experiment:
+        SubElement(root, "DefaultExperiment",
+                   **{key: repr(float(value)) for key, value in default_experiment.items()})
     variables = SubElement(root, "ModelVariables")
     ordered = sorted(VARIABLES, key=lambda v: v.vr)
     for v in ordered:

@@ -236,7 +236,7 @@ def test_every_command_has_help():
 def test_validate_reports_no_problems(fmu_dir):
     result = cli("validate", "--fmu-dir", fmu_dir)
     assert result.returncode == 0, result.stdout + result.stderr
-    assert result.stdout.count("no problems") == 2
+    assert result.stdout.count("no problems") == 3  # both pythonfmu FMUs and the native one
 
 
 def test_montecarlo_command_prints_the_summary_and_saves_it(fmu_dir, tmp_path):

@@ -1,10 +1,11 @@
 /* A minimal FMI 2.0 co-simulation host in C (no Python in the host itself).
  *
- * usage: host <libpython.so> <unzipped FMU dir> <model identifier> <steps>
+ * usage: host <libpython.so | none> <unzipped FMU dir> <model identifier> <steps>
  *
  * pythonfmu's binary leaves the Python C API symbols undefined, so a host
  * that is not Python must load libpython with RTLD_GLOBAL first (or the
- * process must be started with LD_PRELOAD=libpython3.11.so).
+ * process must be started with LD_PRELOAD=libpython3.11.so). A native FMU
+ * (AttitudeEstimatorNative) needs nothing of the kind: pass "none".
  * The estimator gets a level, north-facing vehicle with a constant yaw rate.
  * The value references come from the environment: FMU_INPUTS (gyro_x .. mag_z,
  * 9 of them), FMU_REALS (the Real outputs to print, at most 32) and
@@ -95,7 +96,7 @@ int main(int argc, char **argv) {
         fprintf(stderr, "usage: host libpython fmu_dir model steps\n");
         return 2;
     }
-    if (!dlopen(argv[1], RTLD_NOW | RTLD_GLOBAL)) {
+    if (strcmp(argv[1], "none") != 0 && !dlopen(argv[1], RTLD_NOW | RTLD_GLOBAL)) {
         fprintf(stderr, "cannot load %s: %s\n", argv[1], dlerror());
         return 2;
     }

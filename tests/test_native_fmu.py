@@ -1,0 +1,445 @@
+"""AttitudeEstimatorNative.fmu: the C core behind a C FMI 2.0 wrapper, no Python in the host.
+
+The native FMU is built by ``fmu_src.build.build`` with the others (the
+session's ``fmus`` fixture). It loads no Python, so the tests drive it in this
+process; the pythonfmu ``AttitudeEstimator.fmu`` it is compared with runs in a
+child process (``isolated``), as everywhere in the suite.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import fmu_checks
+import numpy as np
+import pytest
+from fmpy import read_model_description, simulate_fmu
+from fmpy.validation import validate_fmu
+from test_c_host import HOST, REAL_OUTPUTS, TOLERANCE, _library_outputs
+
+from cosim.fmu import FmuError, Slave
+
+NATIVE = "AttitudeEstimatorNative"
+REFERENCES = Path(__file__).parent / "references"
+sys.path.insert(0, str(REFERENCES))  # make_references, for fmu_checks.simulate_reference_input
+FILTERS = {"ekf": 1, "ukf": 2, "enkf": 3}
+U0 = [0.0, 0.0, 0.1, 0.0, 0.0, 9.81, 0.0, 20.0, -45.0]
+
+
+@pytest.fixture(scope="module")
+def native(fmus) -> Path:
+    return fmus[NATIVE]
+
+
+@pytest.fixture(scope="module")
+def samples():
+    from truth import generate
+
+    truth = generate(seed=3, duration=3.0, dt=0.01)
+    return truth.time, np.hstack([truth.gyro, truth.acc, truth.mag])
+
+
+def test_fmpy_validates_it(native):
+    assert validate_fmu(str(native)) == []
+
+
+def test_contents(native):
+    names = zipfile.ZipFile(native).namelist()
+    assert f"binaries/linux64/{NATIVE}.so" in names
+    if shutil.which("x86_64-w64-mingw32-gcc"):
+        assert f"binaries/win64/{NATIVE}.dll" in names
+    for name in ("fmi2_estimator.c", "online.c", "ae_variables.h", "ae_guid.h",
+                 "fmi2Functions.h", "buildDescription.xml"):
+        assert f"sources/{name}" in names
+    assert not [n for n in names if n.endswith(".py")]
+    description = read_model_description(str(native))
+    assert description.coSimulation.modelIdentifier == NATIVE
+    assert description.coSimulation.canGetAndSetFMUstate
+    assert description.coSimulation.canSerializeFMUstate
+    assert description.coSimulation.canHandleVariableCommunicationStepSize
+    sources = description.buildConfigurations[0].sourceFileSets[0].sourceFiles
+    assert "fmi2_estimator.c" in sources and "online.c" in sources
+
+
+def test_same_variables_as_the_python_fmu(fmus, native):
+    mine, theirs = (read_model_description(str(path))
+                    for path in (native, fmus["AttitudeEstimator"]))
+    keys = ("name", "valueReference", "type", "causality", "variability", "unit",
+            "description", "min", "max")
+    assert ([[getattr(v, k) for k in keys] for v in mine.modelVariables]
+            == [[getattr(v, k) for k in keys] for v in theirs.modelVariables])
+    for a, b in zip(mine.modelVariables, theirs.modelVariables, strict=True):
+        if a.causality != "output":
+            if a.type == "Boolean":
+                assert (a.start in ("true", "1")) == (b.start in ("true", "1")), a.name
+            else:
+                assert float(a.start) == pytest.approx(float(b.start), rel=1e-15), a.name
+
+
+def _reference_inputs(name: str):
+    from fmpy.util import read_csv
+
+    return read_csv(REFERENCES / name / "AttitudeEstimator_in.csv")
+
+
+def _table(result) -> np.ndarray:
+    return np.array([list(row) for row in result], dtype=float)
+
+
+@pytest.mark.parametrize("name", list(FILTERS))
+def test_simulate_fmu_equals_the_python_fmu(fmus, native, isolated, name):
+    """``fmpy.simulate_fmu`` over the cross-check inputs: native == pythonfmu within 1e-9."""
+    python = _table(isolated(fmu_checks.simulate_reference_input, fmus["AttitudeEstimator"],
+                             REFERENCES / name, FILTERS[name]))
+    mine = _table(fmu_checks.simulate_reference_input(native, REFERENCES / name, FILTERS[name]))
+    assert mine.shape == python.shape and len(mine) > 500
+    difference = np.max(np.abs(mine - python))
+    assert difference <= TOLERANCE, difference
+    np.testing.assert_array_equal(mine[:, -1], python[:, -1])  # status bits
+
+
+def test_enkf_seed_gives_the_same_bits_and_another_seed_not(native):
+    signals = _reference_inputs("enkf")
+
+    def run(seed: int) -> np.ndarray:
+        return _table(simulate_fmu(str(native), start_time=0.0, stop_time=2.0, step_size=0.01,
+                                   output_interval=0.01, input=signals,
+                                   start_values={"filter": 3, "seed": seed,
+                                                 "ensemble_size": 50}))
+
+    first, again, other = run(5), run(5), run(6)
+    np.testing.assert_array_equal(first, again)
+    assert np.max(np.abs(first[:, 1:4] - other[:, 1:4])) > 1e-6
+
+
+@pytest.mark.parametrize("filter_number", [1, 2, 3])
+def test_jacobi_run_equals_the_python_fmu(fmus, native, isolated, samples, filter_number):
+    time, u = samples
+    valid = np.ones((len(time), 2), bool)
+    valid[100:150, 1] = False
+    parameters = {"filter": filter_number, "seed": 7, "ensemble_size": 40}
+    python = isolated(fmu_checks.estimator_run, fmus["AttitudeEstimator"], parameters, time, u,
+                      valid)
+    mine = fmu_checks.estimator_run(native, parameters, time, u, valid)
+    assert np.max(np.abs(mine - python)) <= TOLERANCE
+
+
+def test_variable_step_sizes(fmus, native, isolated, samples):
+    time, u = samples
+    rng = np.random.default_rng(2)
+    uneven = np.cumsum(np.r_[0.0, rng.uniform(1e-4, 0.05, 80)])
+    rows = u[:81]
+    python = isolated(fmu_checks.estimator_run, fmus["AttitudeEstimator"], {"filter": 2},
+                      uneven, rows)
+    mine = fmu_checks.estimator_run(native, {"filter": 2}, uneven, rows)
+    assert np.max(np.abs(mine - python)) <= TOLERANCE
+
+
+@pytest.mark.parametrize("parameters, message", [
+    ({"acc_noise_std": -1.0}, "acc_noise_std must be a finite number > 0, got -1"),
+    ({"filter": 5}, "filter must be 1, 2 or 3 (ekf, ukf, enkf), got 5"),
+    ({"filter": 3, "ensemble_size": 1}, "ensemble_size must be an integer in [2, 100000], got 1"),
+    ({"max_substep": float("nan")}, "max_substep must be a finite number > 0, got nan"),
+    ({"g": float("inf")}, "g must be a finite number > 0, got inf"),
+    ({"theta0": 2.0}, "theta0 must be a finite number in [-pi/2, pi/2], got 2"),
+    ({"mag_ref_x": 0.0, "mag_ref_y": 0.0, "mag_ref_z": 0.0},
+     "mag_ref must be a field with a horizontal component"),
+])
+def test_bad_parameter_is_an_error_and_the_instance_recovers(native, parameters, message):
+    slave = Slave(native, f"bad_{len(message)}")
+    slave.setup(0.0, parameters)
+    slave.block(fmu_checks.INPUTS).set(U0)
+    with pytest.raises(FmuError, match="exitInitializationMode failed") as failure:
+        slave.exit_initialization()
+    assert message in str(failure.value)
+    assert not [m for m in slave.messages if m.startswith("[FATAL]")]
+    # Still usable: fix the value and exit again ...
+    good = {name: 3 if name == "filter" else 100 if name == "ensemble_size" else 0.05
+            for name in parameters}
+    good.update({"mag_ref_y": 20.0, "mag_ref_z": -45.0} if "mag_ref_x" in parameters else {})
+    good.update({"theta0": 0.1} if "theta0" in parameters else {})
+    slave.set(good)
+    slave.exit_initialization()
+    slave.do_step(0.0, 0.01)
+    fixed = fmu_checks._row(slave)
+    # ... or reset and initialise again: the same outputs as a fresh instance.
+    slave.reset()
+    slave.setup(0.0, good)
+    slave.block(fmu_checks.INPUTS).set(U0)
+    slave.exit_initialization()
+    again = fmu_checks._step(slave, 0.0, 0.01, np.array(U0))
+    slave.close()
+    np.testing.assert_array_equal(again, fixed)
+    assert np.all(np.isfinite(fixed))
+
+
+def test_reset_gives_the_same_run(native, samples):
+    time, u = samples
+    first, second = fmu_checks.estimator_reset(native, {"filter": 3, "ensemble_size": 30},
+                                               time[:100], u[:100])
+    np.testing.assert_array_equal(first, second)
+
+
+@pytest.mark.parametrize("filter_number", [1, 2, 3])
+def test_state_save_and_restore_continue_identically(native, samples, filter_number):
+    time, u = samples
+    runs = fmu_checks.estimator_rollback(native, {"filter": filter_number, "ensemble_size": 30},
+                                         time[:200], u[:200], split=120)
+    np.testing.assert_array_equal(runs["again"], runs["first"])
+    np.testing.assert_array_equal(runs["from_bytes"], runs["first"])
+
+
+def test_deserialize_checks_the_version(native):
+    slave = fmu_checks._start(native, "versions", {"filter": 1}, np.array(U0))
+    state = slave.get_state()
+    data = bytearray(slave.serialize(state))
+    slave.free_state(state)
+    wrong = bytearray(data)
+    wrong[4] ^= 0x7F  # the layout version after the magic
+    with pytest.raises(FmuError, match="written by another version"):
+        slave.deserialize(bytes(wrong))
+    with pytest.raises(FmuError, match="not a state"):
+        slave.deserialize(b"\0" * len(data))
+    with pytest.raises(FmuError, match="does not fit"):
+        slave.deserialize(bytes(data[:-8]))
+    inconsistent = bytearray(data)
+    inconsistent[32:36] = b"\xff\xff\xff\x7f"  # the mode, right after the 32-byte header
+    with pytest.raises(FmuError, match="inconsistent state"):
+        slave.deserialize(bytes(inconsistent))
+    restored = slave.deserialize(bytes(data))
+    slave.set_state(restored)
+    slave.free_state(restored)
+    slave.close()
+
+
+def test_calls_in_the_wrong_state_are_errors(native):
+    slave = Slave(native, "wrong_state")
+    with pytest.raises(FmuError, match="doStep"):
+        slave.do_step(0.0, 0.01)
+    with pytest.raises(FmuError, match="not in initialization mode"):
+        slave.exit_initialization()
+    slave.setup(0.0, {"filter": 2})
+    with pytest.raises(FmuError, match="phi is an output"):
+        slave.call("setReal", [slave.reference("phi")], [1.0])
+    with pytest.raises(FmuError, match="not of this type"):
+        slave.call("getReal", [slave.reference("status")])
+    with pytest.raises(FmuError, match="unknown value reference"):
+        slave.call("getReal", [10_000])
+    slave.block(fmu_checks.INPUTS).set(U0)
+    slave.exit_initialization()
+    with pytest.raises(FmuError, match="fixed after initialization"):
+        slave.set({"g": 9.0})
+    with pytest.raises(FmuError, match="not finite and > 0"):
+        slave.do_step(0.0, 0.0)
+    slave.do_step(0.0, 0.01)  # a failed step changed nothing; the instance goes on
+    assert slave.get(["status"])["status"] >= 0
+    slave.close()
+
+
+def test_instances_are_independent(native, samples):
+    time, u = samples
+    alone = fmu_checks.estimator_run(native, {"filter": 1}, time[:100], u[:100])
+    a = fmu_checks._start(native, "a", {"filter": 1}, u[0])
+    b = fmu_checks._start(native, "b", {"filter": 2}, u[0])
+    rows = [fmu_checks._row(a)]
+    for i in range(99):
+        fmu_checks._step(b, time[i], time[i + 1] - time[i], u[i] * 1.1)
+        rows.append(fmu_checks._step(a, time[i], time[i + 1] - time[i], u[i]))
+    a.close()
+    b.close()
+    np.testing.assert_array_equal(np.array(rows), alone)
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="the C host test is Linux only")
+@pytest.mark.skipif(shutil.which("gcc") is None, reason="no C compiler (gcc) on this machine")
+def test_native_fmu_runs_in_a_c_host_without_python(native, tmp_path):
+    executable = tmp_path / "host"
+    subprocess.run(["gcc", "-std=c99", "-Wall", "-Werror", "-o", str(executable), str(HOST),
+                    "-ldl", "-lm"], check=True)
+    unzipped = tmp_path / "fmu"
+    zipfile.ZipFile(native).extractall(unzipped)
+    library = unzipped / "binaries" / "linux64" / f"{NATIVE}.so"
+    needed = subprocess.run(["objdump", "-p", str(library)], capture_output=True, text=True,
+                            check=True).stdout if shutil.which("objdump") else ""
+    assert "python" not in needed.lower()
+    description = read_model_description(str(native))
+    vr = {v.name: v.valueReference for v in description.modelVariables}
+    env = {  # no PYTHONHOME, no PYTHONPATH, no LD_PRELOAD
+        "PATH": os.environ.get("PATH", ""),
+        "FMU_GUID": description.guid,
+        "FMU_INPUTS": " ".join(str(vr[n]) for n in fmu_checks.INPUTS),
+        "FMU_REALS": " ".join(str(vr[n]) for n in REAL_OUTPUTS),
+        "FMU_STATUS": str(vr["status"]),
+    }
+    steps = 500
+    result = subprocess.run([str(executable), "none", str(unzipped.resolve()), NATIVE,
+                             str(steps)], env=env, capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+    host = np.array([line.split() for line in result.stdout.splitlines()], dtype=float)
+    assert host.shape == (steps + 1, len(REAL_OUTPUTS) + 1)
+    np.testing.assert_allclose(host, _library_outputs(steps), rtol=0, atol=TOLERANCE)
+
+
+# ---- the whole life cycle in C: plain, under valgrind, with ASan + UBSan ----
+
+LIFECYCLE = Path(__file__).parent / "c_host" / "lifecycle.c"
+LINUX_GCC = pytest.mark.skipif(not sys.platform.startswith("linux") or shutil.which("gcc") is None,
+                               reason="the C hosts need Linux and gcc")
+
+
+def _fmi_headers() -> Path:
+    import fmpy
+
+    return Path(fmpy.__file__).resolve().parent / "c-code"
+
+
+def _lifecycle(native: Path, folder: Path, flags: tuple[str, ...] = ()) -> tuple[Path, dict]:
+    """The lifecycle host compiled with ``flags``, and the environment it needs."""
+    executable = folder / "lifecycle"
+    subprocess.run(["gcc", "-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", *flags,
+                    f"-I{_fmi_headers()}", "-o", str(executable), str(LIFECYCLE), "-ldl", "-lm"],
+                   check=True)
+    description = read_model_description(str(native))
+    vr = {v.name: v.valueReference for v in description.modelVariables}
+
+    def refs(*names: str) -> str:
+        return " ".join(str(vr[n]) for n in names)
+
+    env = {"PATH": os.environ.get("PATH", ""), "LIFECYCLE_QUIET": "1",
+           "FMU_INPUTS": refs(*fmu_checks.INPUTS), "FMU_VALID": refs("acc_valid", "mag_valid"),
+           "FMU_REALS": refs(*REAL_OUTPUTS), "FMU_STATUS": refs("status"),
+           "FMU_FILTER": refs("filter"), "FMU_ENSEMBLE": refs("ensemble_size"),
+           "FMU_SEED": refs("seed"), "FMU_ACC_NOISE": refs("acc_noise_std"),
+           "GUID": description.guid}
+    return executable, env
+
+
+def _unzipped(native: Path, folder: Path) -> Path:
+    zipfile.ZipFile(native).extractall(folder)
+    return folder
+
+
+def _run_lifecycle(command: list[str], env: dict, timeout: float = 600):
+    return subprocess.run(command, env=env, capture_output=True, text=True, timeout=timeout)
+
+
+@LINUX_GCC
+def test_lifecycle_100_times_and_property_run_in_c(native, tmp_path):
+    """instantiate .. free 100 times with a bad parameter, state save/restore (by handle and
+    serialized) and reset; then NaN, inf, 1e12 samples, random validity, steps 0.1 ms .. 1 s."""
+    executable, env = _lifecycle(native, tmp_path)
+    library = _unzipped(native, tmp_path / "fmu") / "binaries" / "linux64" / f"{NATIVE}.so"
+    result = _run_lifecycle([str(executable), str(library), env["GUID"], "100", "3000"], env)
+    assert result.returncode == 0, result.stderr
+
+
+@LINUX_GCC
+@pytest.mark.skipif(shutil.which("valgrind") is None, reason="valgrind is not installed")
+def test_valgrind_memcheck_is_clean(native, tmp_path):
+    executable, env = _lifecycle(native, tmp_path)
+    library = _unzipped(native, tmp_path / "fmu") / "binaries" / "linux64" / f"{NATIVE}.so"
+    result = _run_lifecycle(
+        ["valgrind", "--error-exitcode=99", "--leak-check=full",
+         "--errors-for-leak-kinds=definite", str(executable), str(library), env["GUID"], "30",
+         "300"], env)
+    assert result.returncode == 0, result.stderr[-4000:]
+    assert "ERROR SUMMARY: 0 errors" in result.stderr
+    assert "definitely lost" not in result.stderr or "definitely lost: 0 bytes" in result.stderr
+
+
+def _sanitizers_work(folder: Path) -> bool:
+    source = folder / "probe.c"
+    source.write_text("int main(void) { return 0; }\n")
+    probe = subprocess.run(["gcc", "-fsanitize=address,undefined", str(source), "-o",
+                            str(folder / "probe")], capture_output=True)
+    return probe.returncode == 0 and subprocess.run([str(folder / "probe")]).returncode == 0
+
+
+@LINUX_GCC
+def test_address_and_undefined_behaviour_sanitizers(native, tmp_path):
+    """The core and the wrapper, from the FMU's sources/, built with ASan + UBSan (any report
+    aborts), through the life cycle and the property run."""
+    if not _sanitizers_work(tmp_path):
+        pytest.skip("gcc here has no AddressSanitizer/UndefinedBehaviorSanitizer runtime")
+    flags = ("-g", "-O1", "-fno-omit-frame-pointer", "-fsanitize=address,undefined",
+             "-fno-sanitize-recover=all")
+    sources = _unzipped(native, tmp_path / "fmu") / "sources"
+    library = tmp_path / "sanitized.so"
+    subprocess.run(["gcc", "-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", *flags,
+                    "-fPIC", "-shared", "-o", str(library),
+                    *sorted(p.name for p in sources.glob("*.c")), "-lm"],
+                   cwd=sources, check=True)
+    executable, env = _lifecycle(native, tmp_path, flags)
+    result = _run_lifecycle([str(executable), str(library), env["GUID"], "30", "3000"], env)
+    assert result.returncode == 0, result.stderr[-4000:]
+    assert "runtime error" not in result.stderr and "AddressSanitizer" not in result.stderr
+
+
+def _fmi2_functions() -> list[str]:
+    """The common and the co-simulation functions of fmpy's fmi2Functions.h (not ME's)."""
+    text = (_fmi_headers() / "fmi2Functions.h").read_text()
+    exported = text[text.index("FMI2_Export fmi2GetTypesPlatformTYPE"):]
+    common, rest = exported.split("Functions for FMI2 for Model Exchange", 1)
+    cosimulation = rest.split("Functions for FMI2 for Co-Simulation", 1)[1]
+    pattern = r"FMI2_Export\s+fmi2\w+TYPE\s+(fmi2\w+)\s*;"
+    return re.findall(pattern, common) + re.findall(pattern, cosimulation)
+
+
+@pytest.mark.skipif(shutil.which("x86_64-w64-mingw32-objdump") is None,
+                    reason="no x86_64-w64-mingw32-objdump to read the DLL")
+def test_win64_dll_exports_every_fmi2_function_and_imports_only_system_dlls(native, tmp_path):
+    names = zipfile.ZipFile(native).namelist()
+    if f"binaries/win64/{NATIVE}.dll" not in names:
+        pytest.skip("no win64 binary (x86_64-w64-mingw32-gcc missing at build time)")
+    dll = _unzipped(native, tmp_path / "fmu") / "binaries" / "win64" / f"{NATIVE}.dll"
+    dump = subprocess.run(["x86_64-w64-mingw32-objdump", "-p", str(dll)], capture_output=True,
+                          text=True, check=True).stdout
+    table = dump[dump.index("[Ordinal/Name Pointer] Table"):]
+    exported = set(re.findall(r"\]\s+(fmi2\w+)", table))
+    functions = _fmi2_functions()
+    assert len(functions) == 34
+    assert set(functions) <= exported, sorted(set(functions) - exported)
+    assert exported == set(functions)  # nothing of the core leaks out
+    imported = {name.lower() for name in re.findall(r"DLL Name: (\S+)", dump)}
+    assert imported <= {"kernel32.dll", "msvcrt.dll"}, imported
+
+
+def _build_platform_binary():
+    try:
+        from fmpy.util import compile_platform_binary as build  # fmpy < 0.3.22
+    except ImportError:
+        from fmpy.build import build_platform_binary as build
+    return build
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="rebuilds the linux64 binary")
+@pytest.mark.skipif(shutil.which("cmake") is None and not (Path(sys.executable).parent / "cmake")
+                    .exists(), reason="fmpy builds platform binaries with cmake (not installed)")
+def test_rebuilt_from_sources_gives_the_same_outputs(native, tmp_path):
+    copy = _unzipped(native, tmp_path / "copy")
+    binary = copy / "binaries" / "linux64" / f"{NATIVE}.so"
+    binary.unlink()
+    env_path = os.environ.get("PATH", "")
+    os.environ["PATH"] = os.pathsep.join([str(Path(sys.executable).parent), env_path])
+    try:
+        _build_platform_binary()(str(copy))
+    finally:
+        os.environ["PATH"] = env_path
+    assert binary.exists()
+    rebuilt = tmp_path / "rebuilt.fmu"
+    with zipfile.ZipFile(rebuilt, "w") as archive:
+        for path in sorted(copy.rglob("*")):
+            if path.is_file():
+                archive.write(path, path.relative_to(copy).as_posix())
+    for filter_number, name in ((1, "ekf"), (2, "ukf"), (3, "enkf")):
+        original = _table(fmu_checks.simulate_reference_input(native, REFERENCES / name,
+                                                              filter_number))
+        again = _table(fmu_checks.simulate_reference_input(rebuilt, REFERENCES / name,
+                                                           filter_number))
+        assert np.max(np.abs(original - again)) <= TOLERANCE, name
