@@ -8,7 +8,9 @@ For each filter, the same samples (10 s of the tests' truth generator at
 - the estimator FMU stepped from fmpy (``cosim.fmu.Slave``: set the nine
   inputs, ``doStep``, get the 13 Real outputs and ``status``), as the master does;
 
-and the difference is the FMU overhead per step. A named baseline shows the
+and the difference is the FMU overhead per step; the last column is
+``AttitudeEstimatorNative.fmu`` (the C core behind a C FMI wrapper) stepped the
+same way. A named baseline shows the
 floor: ``minimal_slave.py``, a pythonfmu slave with the same inputs and
 outputs whose ``do_step`` does nothing, stepped the same way. Instantiation
 plus initialisation (the first ``exitInitializationMode`` included) is timed too.
@@ -98,18 +100,21 @@ def main() -> None:
     truth = generate(seed=0, duration=args.duration, dt=0.01)
     u = np.hstack([truth.gyro, truth.acc, truth.mag])
     estimator_fmu, _ = ensure_fmus()
+    native_fmu = estimator_fmu.with_name("AttitudeEstimatorNative.fmu")  # built beside it
     print(f"{len(u)} steps per run, best of {args.repeat}")
     base = min(floor(u, 0.01) for _ in range(args.repeat))
     print(f"baseline: do-nothing pythonfmu slave, same I/O: {base * 1e6:.1f} us per step")
     print(f"{'filter':>6}  {'library us':>10}  {'FMU us':>8}  {'overhead us':>11}  "
-          f"{'FMU / baseline':>14}  {'instantiate+init s':>18}")
+          f"{'FMU / baseline':>14}  {'instantiate+init s':>18}  {'native FMU us':>13}")
     for name in FILTERS:
         lib = min(library(name, u, 0.01) for _ in range(args.repeat))
         runs = [fmu(estimator_fmu, name, u, 0.01) for _ in range(args.repeat)]
         per_step = min(r[0] for r in runs)
         setup = max(r[1] for r in runs)
+        native = min(fmu(native_fmu, name, u, 0.01)[0] for _ in range(args.repeat))
         print(f"{name:>6}  {lib * 1e6:10.1f}  {per_step * 1e6:8.1f}  "
-              f"{(per_step - lib) * 1e6:11.1f}  {per_step / base:14.2f}  {setup:18.3f}")
+              f"{(per_step - lib) * 1e6:11.1f}  {per_step / base:14.2f}  {setup:18.3f}  "
+              f"{native * 1e6:13.1f}")
 
 
 if __name__ == "__main__":
