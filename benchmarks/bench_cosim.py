@@ -3,7 +3,8 @@
 Runs ``cosim.master.cosimulate`` for ``--duration`` s of scenario 3 (hover in
 wind; any scenario holds its final hover past its end) at 100 Hz and prints
 wall time, real-time factor, microseconds per communication step, and the
-peak resident memory before and after (``resource.getrusage``). Run from the
+peak resident memory before and after (``resource.getrusage``); ``--estimator``
+picks the native or the pythonfmu estimator FMU. Run from the
 repository root: ``python benchmarks/bench_cosim.py --duration 3600``.
 """
 
@@ -13,6 +14,7 @@ import argparse
 import resource
 import time
 
+from cosim.estimators import ESTIMATORS
 from cosim.fmu import exit_process
 from cosim.master import CosimConfig, cosimulate, ensure_fmus
 
@@ -26,15 +28,19 @@ def main() -> None:
     parser.add_argument("--duration", type=float, default=600.0, help="simulated s")
     parser.add_argument("--filter", default="ekf", choices=("ekf", "ukf", "enkf"))
     parser.add_argument("--scenario", type=int, default=3)
+    parser.add_argument("--estimator", choices=ESTIMATORS, default="native",
+                        help="the estimator FMU (default: %(default)s)")
     args = parser.parse_args()
     estimator_fmu, plant_fmu = ensure_fmus()
+    estimator_fmu = estimator_fmu.with_name(ESTIMATORS[args.estimator])
     before = _peak_mb()
     start = time.perf_counter()
     run = cosimulate(CosimConfig(scenario=args.scenario, filters=(args.filter,),
                                  duration=args.duration), estimator_fmu, plant_fmu)
     wall = time.perf_counter() - start
     steps = len(run.time) - 1
-    print(f"{args.filter}, scenario {args.scenario}, {args.duration:g} s at 100 Hz: "
+    print(f"{args.filter} ({estimator_fmu.name}), scenario {args.scenario}, "
+          f"{args.duration:g} s at 100 Hz: "
           f"{wall:.1f} s wall, real-time factor {args.duration / wall:.1f}, "
           f"{wall / steps * 1e6:.0f} us per step (estimator doStep "
           f"{run.estimates[args.filter].step_time * 1e6:.0f} us)")

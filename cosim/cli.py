@@ -20,6 +20,7 @@ from estimator.variables import FILTER_CODES
 from plant import SCENARIOS
 
 from .errors import InputError
+from .estimators import ESTIMATORS
 from .fmu import exit_process
 from .parameters import check_estimator, check_plant
 from .recorded import Recording
@@ -92,6 +93,10 @@ def _common(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--fmu-dir", type=Path, default=None,
                         help="folder of the FMUs (default: dist/ of the source tree, built "
                              "when missing or older than the sources)")
+    parser.add_argument("--estimator", choices=ESTIMATORS, default="native",
+                        help="the estimator FMU: native (AttitudeEstimatorNative.fmu, the C "
+                             "core, no Python) or python (AttitudeEstimator.fmu, pythonfmu); "
+                             "the same outputs (default: %(default)s, the faster)")
 
 
 def make_parser() -> argparse.ArgumentParser:
@@ -102,7 +107,7 @@ def make_parser() -> argparse.ArgumentParser:
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     scenarios = "; ".join(f"{n}: {s.name}" for n, s in SCENARIOS.items())
 
-    run = commands.add_parser("run", help="co-simulate DronePlant.fmu and AttitudeEstimator.fmu",
+    run = commands.add_parser("run", help="co-simulate DronePlant.fmu and the estimator FMU",
                               description="Fly a plant scenario with the estimator FMU(s) "
                                           "attached; print the error table, write CSV and plots.")
     run.add_argument("--scenario", type=int, choices=sorted(SCENARIOS), default=1,
@@ -121,7 +126,7 @@ def make_parser() -> argparse.ArgumentParser:
     replay = commands.add_parser(
         "replay", help="run the estimator FMU over a recorded sensor file",
         description="Replay a CSV (format in cosim/recorded.py and the README), BROAD HDF5 "
-                    "or PX4 ULog recording through AttitudeEstimator.fmu; with truth, print "
+                    "or PX4 ULog recording through the estimator FMU; with truth, print "
                     "BROAD's error metrics; with a PX4 log, the differences to the "
                     "autopilot's own estimate.")
     replay.add_argument("file", type=Path,
@@ -180,12 +185,14 @@ def make_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _fmus(folder: Path | None) -> tuple[Path, Path]:
+def _fmus(folder: Path | None, estimator: str) -> tuple[Path, Path]:
+    """The estimator FMU chosen by ``--estimator`` and the plant FMU, built when needed."""
     from .master import DIST, ensure_fmus
 
     if folder is not None and folder.exists() and not folder.is_dir():
         raise InputError(f"--fmu-dir {folder}: not a folder")
-    return ensure_fmus(folder or DIST)
+    estimator_fmu, plant_fmu = ensure_fmus(folder or DIST)
+    return estimator_fmu.with_name(ESTIMATORS[estimator]), plant_fmu
 
 
 def _config(**options: Any):
@@ -213,7 +220,7 @@ def _run(args: argparse.Namespace) -> None:
 
     duration = args.duration or SCENARIOS[args.scenario].duration
     _out_dir(args.out)
-    estimator_fmu, plant_fmu = _fmus(args.fmu_dir)
+    estimator_fmu, plant_fmu = _fmus(args.fmu_dir, args.estimator)
     config = _config(scenario=args.scenario, filters=_filters(args.filter),
                      duration=duration, step=args.step, seed=args.seed,
                      noise=not args.ideal_sensors,
@@ -259,7 +266,7 @@ def _replay(args: argparse.Namespace) -> None:
         print(f"noise from the first {args.noise_from_data:g} s: "
               + ", ".join(f"{k}={v:.3g}" for k, v in found.items()))
         parameters.update(found)
-    estimator_fmu, _ = _fmus(args.fmu_dir)
+    estimator_fmu, _ = _fmus(args.fmu_dir, args.estimator)
     parameters.update(check_estimator(estimator_fmu, dict(args.estimator_set)))
     parameters = check_estimator(estimator_fmu, parameters, "parameters")
     duration = recording.time[-1] - recording.time[0]
@@ -325,7 +332,7 @@ def _montecarlo(args: argparse.Namespace) -> None:
     if args.runs < 1:
         raise InputError(f"--runs must be >= 1, got {args.runs}")
     _out_dir(args.out)
-    estimator_fmu, plant_fmu = _fmus(args.fmu_dir)
+    estimator_fmu, plant_fmu = _fmus(args.fmu_dir, args.estimator)
     config = _config(scenario=args.scenario, filters=_filters(args.filter),
                      duration=args.duration, seed=args.seed,
                      estimator_parameters=check_estimator(estimator_fmu,
@@ -352,7 +359,7 @@ def _validate(args: argparse.Namespace) -> int:
     from fmpy.validation import validate_fmu
 
     problems = 0
-    estimator, plant = _fmus(args.fmu_dir)
+    estimator, plant = _fmus(args.fmu_dir, "python")
     native = estimator.with_name("AttitudeEstimatorNative.fmu")  # built with them
     for path in (estimator, plant, native):
         found = validate_fmu(str(path))

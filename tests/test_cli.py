@@ -57,6 +57,23 @@ def test_run_all_filters_writes_csv_plots_and_meets_the_error_bound(fmu_dir, tmp
     assert "ekf.phi" in data.dtype.names and "enkf.status" in data.dtype.names
 
 
+def test_native_and_python_estimator_fmus_give_the_same_run(fmu_dir, tmp_path):
+    """``--estimator native`` (the default) and ``python``: the same co-simulation CSV."""
+    tables = []
+    for estimator in ("native", "python"):
+        out = tmp_path / estimator
+        result = cli("run", "--duration", 5, "--filter", "all", "--no-plots", "--out", out,
+                     "--fmu-dir", fmu_dir, "--estimator", estimator)
+        assert result.returncode == 0, result.stderr
+        tables.append(np.genfromtxt(out / "cosim.csv", delimiter=",", names=True,
+                                    deletechars=""))
+    native, python = tables
+    assert native.dtype.names == python.dtype.names and len(native) == 501
+    for name in native.dtype.names:
+        np.testing.assert_allclose(native[name], python[name], rtol=1e-9, atol=1e-9,
+                                   err_msg=name)
+
+
 def test_replay_of_a_csv_recording_with_truth(fmu_dir, tmp_path):
     truth = generate(seed=8, duration=10.0, dt=0.01)
     path = tmp_path / "flight.csv"
