@@ -226,8 +226,9 @@ class Estimator:
         gyro, acc, mag = (np.asarray(v, dtype=float) for v in (gyro, acc, mag))
         u, status = self._screen_gyro(gyro)
         saturated = self.saturated(u)
-        if saturated:
+        if saturated:  # beyond the full scale the value says nothing: use the full scale
             status |= Status.GYRO_SATURATED
+            u = np.clip(u, -self.params.gyro_range, self.params.gyro_range)
         acc_ok, acc_status = usable(acc, acc_valid, Status.ACC_REJECTED)
         mag_ok, mag_status = usable(mag, mag_valid, Status.MAG_REJECTED)
         status |= acc_status | mag_status
@@ -427,13 +428,14 @@ class Estimator:
         direction of ``Delta``, which may be any axis: ``(|Delta| dt / 2)^2`` per
         axis covers it (with a third of it, 1 Hz steps left 5-8 % of the angle
         errors outside 3 sigma). The next step corrects it
-        (the interpolation), so it enters the reported covariance only.
+        (the interpolation), so it enters the reported covariance only. Never
+        more than ``UNKNOWN_ROTATION_VARIANCE``.
         """
         s = self.state
         if not s.have_previous:
             return 0.0
         change = float(np.linalg.norm(u - s.previous_gyro)) * dt / s.previous_dt
-        return (change * dt / 2.0) ** 2
+        return min((change * dt / 2.0) ** 2, UNKNOWN_ROTATION_VARIANCE)
 
     def _set_output(self, nis: float, status: Status) -> None:
         s = self.state

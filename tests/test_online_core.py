@@ -766,3 +766,23 @@ def test_step_values_is_step_then_output_values(core, kind):
         assert values[1] == expected[1]
         assert type(values[0][13]) is int and values[0][13] == values[1][13]
         np.testing.assert_allclose(values[0][:13], values[1][:13], rtol=TOL, atol=TOL)
+
+
+@pytest.mark.parametrize("kind", FILTERS)
+@pytest.mark.parametrize("huge", [1e300, -1e300, 1e12])
+def test_a_huge_gyro_sample_is_saturated_not_nan(core, kind, huge):
+    """Beyond ``gyro_range`` the sample counts as the full scale: finite, then re-aligned."""
+    from estimator.online import Estimator
+
+    acc, mag = np.array([0.0, 0.0, 9.81]), np.array([0.0, 20.0, -45.0])
+    for estimator in (CompiledEstimator(EstimatorParams(filter=kind)),
+                      Estimator(EstimatorParams(filter=kind))):
+        estimator.initialize(acc, mag)
+        for _ in range(5):
+            estimator.step(np.zeros(3), acc, mag, 0.01)
+        out = estimator.step(np.array([huge, 0.0, -huge]), acc, mag, 0.01)
+        assert out.status & Status.GYRO_SATURATED
+        assert np.all(np.isfinite(out.x)) and np.all(np.isfinite(out.std))
+        assert out.std[:3].max() < math.pi  # unknown, not infinite
+        after = estimator.step(np.zeros(3), acc, mag, 0.01)
+        assert after.status & Status.REINITIALIZED and np.all(np.isfinite(after.std))

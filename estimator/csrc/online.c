@@ -491,7 +491,7 @@ double est_estimator_forecast_variance(const EstEstimator *estimator, const doub
                                        double dt)
 {
     const EstEstimatorState *s = &estimator->state;
-    double change[3], rate;
+    double change[3], rate, variance, unknown = pow(PI, 2.0) / 3.0; /* UNKNOWN_ROTATION_... */
     int i;
     if (!s->have_previous) {
         return 0.0;
@@ -500,7 +500,8 @@ double est_estimator_forecast_variance(const EstEstimator *estimator, const doub
         change[i] = u[i] - s->previous_gyro[i];
     }
     rate = norm3(change) * dt / s->previous_dt;
-    return pow(rate * dt / 2.0, 2.0);
+    variance = pow(rate * dt / 2.0, 2.0);
+    return unknown < variance ? unknown : variance; /* min(variance, ...): NaN stays */
 }
 
 /* Estimator._predict: propagate to t + dt, and the accelerometer's frame with it. */
@@ -640,8 +641,13 @@ int est_estimator_step(EstEstimator *estimator, const double gyro[3], const doub
         status = EST_STATUS_INPUT_NOT_FINITE;
     }
     saturated = est_estimator_saturated(e, u);
-    if (saturated) {
+    if (saturated) { /* beyond the full scale the value says nothing: use the full scale */
+        int i;
         status |= EST_STATUS_GYRO_SATURATED;
+        for (i = 0; i < 3; i++) {
+            double W = e->params.gyro_range;
+            u[i] = u[i] > W ? W : (u[i] < -W ? -W : u[i]);
+        }
     }
     acc_ok = est_usable(acc, acc_valid, EST_STATUS_ACC_REJECTED, &acc_status);
     mag_ok = est_usable(mag, mag_valid, EST_STATUS_MAG_REJECTED, &mag_status);
