@@ -14,7 +14,7 @@ import argparse
 import resource
 import time
 
-from cosim.estimators import ESTIMATORS
+from cosim.estimators import ESTIMATORS, choose
 from cosim.fmu import exit_process
 from cosim.master import CosimConfig, cosimulate, ensure_fmus
 
@@ -28,11 +28,11 @@ def main() -> None:
     parser.add_argument("--duration", type=float, default=600.0, help="simulated s")
     parser.add_argument("--filter", default="ekf", choices=("ekf", "ukf", "enkf"))
     parser.add_argument("--scenario", type=int, default=3)
-    parser.add_argument("--estimator", choices=ESTIMATORS, default="native",
-                        help="the estimator FMU (default: %(default)s)")
+    parser.add_argument("--estimator", choices=ESTIMATORS, default=None,
+                        help="the estimator FMU (default: native if it runs here, else python)")
     args = parser.parse_args()
     estimator_fmu, plant_fmu = ensure_fmus()
-    estimator_fmu = estimator_fmu.with_name(ESTIMATORS[args.estimator])
+    estimator_fmu = choose(estimator_fmu.parent, args.estimator)
     before = _peak_mb()
     start = time.perf_counter()
     run = cosimulate(CosimConfig(scenario=args.scenario, filters=(args.filter,),

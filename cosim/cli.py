@@ -20,7 +20,7 @@ from estimator.variables import FILTER_CODES
 from plant import SCENARIOS
 
 from .errors import InputError
-from .estimators import ESTIMATORS
+from .estimators import ESTIMATORS, choose
 from .fmu import exit_process
 from .parameters import check_estimator, check_plant
 from .recorded import Recording
@@ -93,10 +93,11 @@ def _common(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--fmu-dir", type=Path, default=None,
                         help="folder of the FMUs (default: dist/ of the source tree, built "
                              "when missing or older than the sources)")
-    parser.add_argument("--estimator", choices=ESTIMATORS, default="native",
+    parser.add_argument("--estimator", choices=ESTIMATORS, default=None,
                         help="the estimator FMU: native (AttitudeEstimatorNative.fmu, the C "
                              "core, no Python) or python (AttitudeEstimator.fmu, pythonfmu); "
-                             "the same outputs (default: %(default)s, the faster)")
+                             "the same outputs (default: native, the faster, when it has a "
+                             "binary for this machine, else python)")
 
 
 def make_parser() -> argparse.ArgumentParser:
@@ -185,14 +186,14 @@ def make_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _fmus(folder: Path | None, estimator: str) -> tuple[Path, Path]:
+def _fmus(folder: Path | None, estimator: str | None) -> tuple[Path, Path]:
     """The estimator FMU chosen by ``--estimator`` and the plant FMU, built when needed."""
     from .master import DIST, ensure_fmus
 
     if folder is not None and folder.exists() and not folder.is_dir():
         raise InputError(f"--fmu-dir {folder}: not a folder")
-    estimator_fmu, plant_fmu = ensure_fmus(folder or DIST)
-    return estimator_fmu.with_name(ESTIMATORS[estimator]), plant_fmu
+    python_fmu, plant_fmu = ensure_fmus(folder or DIST)
+    return choose(python_fmu.parent, estimator), plant_fmu
 
 
 def _config(**options: Any):

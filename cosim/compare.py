@@ -73,7 +73,7 @@ import numpy as np
 from estimator.metrics import chi2_mean_bounds, euler_error
 
 from . import peers
-from .estimators import ESTIMATORS
+from .estimators import ESTIMATORS, choose
 from .recorded import euler_to_quaternion, quaternion_to_euler
 
 OURS = {"ekf": 1, "ukf": 2, "enkf": 3}
@@ -349,9 +349,10 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
     parser.add_argument("--broad-dir", type=Path, default=BROAD_DIR)
     parser.add_argument("--workers", type=int, default=2, help="processes")
     parser.add_argument("--out", type=Path, default=Path("results/compare"))
-    parser.add_argument("--estimator", choices=ESTIMATORS, default="native",
+    parser.add_argument("--estimator", choices=ESTIMATORS, default=None,
                         help="our filters' FMU: native (the C core, no Python) or python "
-                             "(pythonfmu); the same outputs (default: %(default)s)")
+                             "(pythonfmu); the same outputs (default: native when it has a "
+                             "binary for this machine, else python)")
     args = parser.parse_args(argv)
     if args.runs < 2:
         parser.error("--runs must be >= 2")
@@ -362,8 +363,8 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
     # dist/ FMU is rebuilt whenever someone edits the estimator, and a worker reading it while
     # it is rewritten crashes (seen as a segfault in AttitudeEstimator.so).
     private = Path(tempfile.mkdtemp(prefix="compare_fmu_"))
-    name = ESTIMATORS[args.estimator]
-    estimator_fmu = Path(shutil.copy2(ensure_fmus()[0].with_name(name), private / name))
+    chosen = choose(ensure_fmus()[0].parent, args.estimator)
+    estimator_fmu = Path(shutil.copy2(chosen, private / chosen.name))
     todo = jobs(args, estimator_fmu)
     tic = clock.perf_counter()
     results = _run_all(todo, args.workers, tic)

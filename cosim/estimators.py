@@ -1,9 +1,42 @@
 """The two estimator FMUs a command can run (``--estimator``); both give the same outputs.
 
 ``native``: ``AttitudeEstimatorNative.fmu``, the estimator's C core behind a C
-FMI wrapper (no Python in the host); ``python``: ``AttitudeEstimator.fmu``, the
-pythonfmu FMU. Both are built into the same folder (``build_fmu.py``).
+FMI wrapper (no Python in the host), the faster; ``python``:
+``AttitudeEstimator.fmu``, the pythonfmu FMU. Both are built into the same
+folder (``build_fmu.py``); the native one has a binary only for the platforms
+whose compiler the build found.
 """
+
+from __future__ import annotations
+
+import zipfile
+from pathlib import Path
+
+from ccore import library_suffix, platform_tag
+
+from .errors import InputError
 
 #: ``--estimator`` name -> file name of that FMU in the FMU folder.
 ESTIMATORS = {"native": "AttitudeEstimatorNative.fmu", "python": "AttitudeEstimator.fmu"}
+
+
+def has_binary(fmu: Path) -> bool:
+    """Whether ``fmu`` carries a binary for this platform."""
+    tag = platform_tag()
+    name = f"binaries/{tag}/{fmu.stem}{library_suffix(tag)}"
+    with zipfile.ZipFile(fmu) as archive:
+        return name in archive.namelist()
+
+
+def choose(folder: Path, name: str | None) -> Path:
+    """The estimator FMU ``name`` in ``folder``; None: native if it runs here, else python.
+
+    Raises ``InputError`` when ``native`` is asked for and has no binary for this platform.
+    """
+    native = folder / ESTIMATORS["native"]
+    if name is None:
+        name = "native" if has_binary(native) else "python"
+    elif name == "native" and not has_binary(native):
+        raise InputError(f"{native.name} has no {platform_tag()} binary (no C compiler when it "
+                         "was built); use --estimator python")
+    return folder / ESTIMATORS[name]

@@ -264,3 +264,21 @@ def test_montecarlo_command_prints_the_summary_and_saves_it(fmu_dir, tmp_path):
     saved = json.loads((tmp_path / "montecarlo_scenario4.json").read_text())
     assert [run["seed"] for run in saved["runs"]] == [0, 1]
     assert saved["summary"]["ekf"]["rmse_mean"] < 1.0  # hover in place, deg
+
+
+def test_the_default_estimator_is_native_only_where_it_has_a_binary(fmu_dir, tmp_path):
+    """A native FMU built without a C compiler (sources only) leaves the default on python."""
+    import zipfile
+
+    from cosim.errors import InputError
+    from cosim.estimators import choose
+
+    assert choose(fmu_dir, None).name == "AttitudeEstimatorNative.fmu"
+    with zipfile.ZipFile(fmu_dir / "AttitudeEstimatorNative.fmu") as full, \
+            zipfile.ZipFile(tmp_path / "AttitudeEstimatorNative.fmu", "w") as bare:
+        for item in full.infolist():
+            if not item.filename.startswith("binaries/"):
+                bare.writestr(item, full.read(item))
+    assert choose(tmp_path, None).name == "AttitudeEstimator.fmu"
+    with pytest.raises(InputError, match="no linux64 binary|no .* binary"):
+        choose(tmp_path, "native")
