@@ -106,6 +106,26 @@ def load(directory: Path, declare: Callable[[ctypes.CDLL], None]) -> Loaded:
     return Loaded(None, reason)
 
 
+def declare(library: ctypes.CDLL, records: Mapping[str, type],
+            signatures: Mapping[str, tuple[list, Any]]) -> None:
+    """Check each ``<record>_size()`` function against its ctypes mirror, then set signatures.
+
+    ``records`` maps a size function's name to the ``ctypes.Structure`` it must
+    match (``IncompatibleLibrary`` if not); ``signatures`` a function's name to
+    its ``(argtypes, restype)``. What a package's ``declare`` callback calls.
+    """
+    for name, record in records.items():
+        size = getattr(library, name)
+        size.argtypes, size.restype = [], ctypes.c_size_t
+        if size() != ctypes.sizeof(record):
+            raise IncompatibleLibrary(
+                f"{name}() is {size()} but the ctypes mirror has {ctypes.sizeof(record)} bytes"
+            )
+    for name, (argtypes, restype) in signatures.items():
+        function = getattr(library, name)
+        function.argtypes, function.restype = argtypes, restype
+
+
 def to_plain(value: Any) -> Any:
     """A ctypes record as plain data: structs as dicts by field name, arrays as lists."""
     if isinstance(value, ctypes.Structure):

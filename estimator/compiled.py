@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import ctypes
 import warnings
+from collections.abc import Callable
 from ctypes import POINTER, c_double, c_int, c_size_t
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -164,16 +165,7 @@ _SIGNATURES: dict[str, tuple[list[Any], Any]] = {
 
 def _declare(library: ctypes.CDLL) -> None:
     """Signatures of the core's functions; the struct sizes must match the mirrors above."""
-    for name, record in _RECORDS.items():
-        size = getattr(library, name)
-        size.argtypes, size.restype = [], c_size_t
-        if size() != ctypes.sizeof(record):
-            raise ccore.IncompatibleLibrary(
-                f"{name}() is {size()} but the ctypes mirror has {ctypes.sizeof(record)} bytes"
-            )
-    for name, (argtypes, restype) in _SIGNATURES.items():
-        function = getattr(library, name)
-        function.argtypes, function.restype = argtypes, restype
+    ccore.declare(library, _RECORDS, _SIGNATURES)
 
 
 def load() -> ccore.Loaded:
@@ -181,13 +173,19 @@ def load() -> ccore.Loaded:
     return ccore.load(Path(__file__).resolve().parent, _declare)
 
 
-def _library(library: ctypes.CDLL | None) -> ctypes.CDLL:
+def library_or_load(library: ctypes.CDLL | None,
+                    loader: Callable[[], ccore.Loaded]) -> ctypes.CDLL:
+    """``library`` if given, else ``loader()``'s (``RuntimeError`` with the reason if missing)."""
     if library is not None:
         return library
-    loaded = load()
+    loaded = loader()
     if loaded.library is None:
         raise RuntimeError(f"the estimator's compiled core is not available: {loaded.reason}")
     return loaded.library
+
+
+def _library(library: ctypes.CDLL | None) -> ctypes.CDLL:
+    return library_or_load(library, load)
 
 
 def pointer(array: np.ndarray) -> Any:

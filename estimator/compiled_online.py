@@ -170,16 +170,7 @@ SIGNATURES: dict[str, tuple[list[Any], Any]] = {
 def _declare(library: ctypes.CDLL) -> None:
     """``compiled_supervision``'s declarations (which include ``compiled``'s), then these."""
     cs._declare(library)
-    for name, record in RECORDS.items():
-        size = getattr(library, name)
-        size.argtypes, size.restype = [], c_size_t
-        if size() != ctypes.sizeof(record):
-            raise ccore.IncompatibleLibrary(
-                f"{name}() is {size()} but the ctypes mirror has {ctypes.sizeof(record)} bytes"
-            )
-    for name, (argtypes, restype) in SIGNATURES.items():
-        function = getattr(library, name)
-        function.argtypes, function.restype = argtypes, restype
+    ccore.declare(library, RECORDS, SIGNATURES)
 
 
 def load() -> ccore.Loaded:
@@ -188,12 +179,7 @@ def load() -> ccore.Loaded:
 
 
 def _library(library: ctypes.CDLL | None) -> ctypes.CDLL:
-    if library is not None:
-        return library
-    loaded = load()
-    if loaded.library is None:
-        raise RuntimeError(f"the estimator's compiled core is not available: {loaded.reason}")
-    return loaded.library
+    return compiled.library_or_load(library, load)
 
 
 def _vector(value: Any, n: int = 3) -> np.ndarray:

@@ -41,7 +41,7 @@ Where the compiled twins differ from the numpy ones:
 from __future__ import annotations
 
 import ctypes
-from ctypes import POINTER, c_bool, c_double, c_int, c_size_t
+from ctypes import POINTER, c_bool, c_double, c_int
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -203,16 +203,7 @@ SIGNATURES: dict[str, tuple[list[Any], Any]] = {
 def _declare(library: ctypes.CDLL) -> None:
     """``compiled``'s declarations (its records are used here too), then this module's."""
     compiled._declare(library)
-    for name, record in RECORDS.items():
-        size = getattr(library, name)
-        size.argtypes, size.restype = [], c_size_t
-        if size() != ctypes.sizeof(record):
-            raise ccore.IncompatibleLibrary(
-                f"{name}() is {size()} but the ctypes mirror has {ctypes.sizeof(record)} bytes"
-            )
-    for name, (argtypes, restype) in SIGNATURES.items():
-        function = getattr(library, name)
-        function.argtypes, function.restype = argtypes, restype
+    ccore.declare(library, RECORDS, SIGNATURES)
 
 
 def load() -> ccore.Loaded:
@@ -221,12 +212,7 @@ def load() -> ccore.Loaded:
 
 
 def _library(library: ctypes.CDLL | None) -> ctypes.CDLL:
-    if library is not None:
-        return library
-    loaded = load()
-    if loaded.library is None:
-        raise RuntimeError(f"the estimator's compiled core is not available: {loaded.reason}")
-    return loaded.library
+    return compiled.library_or_load(library, load)
 
 
 # --- conversions ------------------------------------------------------------------------------

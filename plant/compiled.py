@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import ctypes
 import functools
-from ctypes import POINTER, c_bool, c_double, c_int, c_size_t
+from ctypes import POINTER, c_bool, c_double, c_int
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -105,19 +105,12 @@ class State(ctypes.Structure):
 
 def _declare(library: ctypes.CDLL) -> None:
     """Signatures of the core's functions; the struct sizes must match the mirrors above."""
-    for name, record in (("plant_params_size", Params), ("plant_state_size", State)):
-        size = getattr(library, name)
-        size.argtypes, size.restype = [], c_size_t
-        if size() != ctypes.sizeof(record):
-            raise ccore.IncompatibleLibrary(
-                f"{name}() is {size()} but the ctypes mirror has {ctypes.sizeof(record)} bytes"
-            )
     doubles = POINTER(c_double)
-    library.plant_advance.argtypes = [POINTER(Params), POINTER(State), c_double, c_int, doubles]
-    library.plant_advance.restype = None
-    library.plant_run.argtypes = [POINTER(Params), POINTER(State), c_double, c_int, c_int,
-                                  doubles, doubles]
-    library.plant_run.restype = None
+    ccore.declare(
+        library, {"plant_params_size": Params, "plant_state_size": State},
+        {"plant_advance": ([POINTER(Params), POINTER(State), c_double, c_int, doubles], None),
+         "plant_run": ([POINTER(Params), POINTER(State), c_double, c_int, c_int, doubles,
+                        doubles], None)})
 
 
 def load() -> ccore.Loaded:
