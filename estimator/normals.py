@@ -11,8 +11,10 @@ pseudorandom number generators", OOPSLA 2014; the finaliser of
     z \mathrel{\hat=} z \gg 27,\ z \mathrel{*}= m_2,\quad z \mathrel{\hat=} z \gg 31
 
 (all modulo ``2^64``), and ``u = (\lfloor z / 2^{11} \rfloor + 1/2)\, 2^{-53}`` lies
-in ``(0, 1)``. Normal number ``j`` is the Box-Muller transform of uniforms ``2j``
-and ``2j + 1``: ``sqrt(-2 ln u_{2j}) cos(2 pi u_{2j+1})``.
+in ``(0, 1)``. Normals ``2p`` and ``2p + 1`` are the two outputs of the
+Box-Muller transform of uniforms ``2p`` and ``2p + 1``:
+``sqrt(-2 ln u_{2p}) cos(2 pi u_{2p+1})`` and ``sqrt(-2 ln u_{2p}) sin(2 pi u_{2p+1})``
+(independent standard normals; one logarithm and one square root per two).
 
 The whole state is the number of normals drawn so far, so saving and restoring
 it is one integer, and any block of draws is one vectorised computation. The
@@ -63,6 +65,11 @@ class Normals:
     def draw(self, shape: tuple[int, ...]) -> np.ndarray:
         """The next ``prod(shape)`` normals, in C order."""
         count = int(np.prod(shape))
-        u = uniforms(self.seed, 2 * self.drawn, 2 * count)
+        first = self.drawn - self.drawn % 2  # the pair the first one belongs to
+        pairs = (self.drawn + count - first + 1) // 2
+        u = uniforms(self.seed, first, 2 * pairs)
+        radius, angle = np.sqrt(-2.0 * np.log(u[0::2])), _TWO_PI * u[1::2]
+        both = np.stack([radius * np.cos(angle), radius * np.sin(angle)], axis=-1).reshape(-1)
+        start = self.drawn - first
         self.drawn += count
-        return (np.sqrt(-2.0 * np.log(u[0::2])) * np.cos(_TWO_PI * u[1::2])).reshape(shape)
+        return both[start:start + count].reshape(shape)

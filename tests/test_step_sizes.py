@@ -129,12 +129,18 @@ def test_sigmas_cover_the_error_at_every_step_size(filter_name, dt):
 
     (``INTERFACE.md``: the outputs hold for any communication step. At 1 Hz the
     reported sigma must include the error of holding the gyro sample over the
-    step, ``Estimator.forecast_variance``.)
+    step, ``Estimator.forecast_variance``.) Three seeds pooled: at 0.01 s the
+    normalised error's RMS is 0.25-0.28 for every filter and seed (the sigmas
+    are cautious there), too close to the bound for one seed.
     """
-    truth = generate(11, duration=60.0, dt=dt)
-    result = run_batch(EstimatorParams(filter=filter_name, seed=11), truth.time, truth.gyro,
-                       truth.acc, truth.mag)
-    settled = truth.time > 20.0
-    z = euler_error(result.x[settled, :3], truth.euler[settled]) / result.std[settled, :3]
+    z = []
+    for seed in (11, 12, 13):
+        truth = generate(seed, duration=60.0, dt=dt)
+        result = run_batch(EstimatorParams(filter=filter_name, seed=seed), truth.time,
+                           truth.gyro, truth.acc, truth.mag)
+        settled = truth.time > 20.0
+        z.append(euler_error(result.x[settled, :3], truth.euler[settled])
+                 / result.std[settled, :3])
+    z = np.concatenate(z)
     assert np.mean(np.abs(z) <= 3.0) >= 0.98
     assert 0.25 < np.sqrt(np.mean(z**2)) < 1.5  # neither overconfident nor 4x too cautious

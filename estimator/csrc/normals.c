@@ -31,20 +31,38 @@ void est_normals_init(EstNormals *normals, uint64_t seed)
     normals->drawn = 0;
 }
 
-/* Normals.draw: np.sqrt(-2.0 * np.log(u[0::2])) * np.cos(_TWO_PI * u[1::2]) of normal j. */
-double est_normals_next(EstNormals *normals)
+/* Normals.draw's pair p: radius sqrt(-2 log u_2p) and angle 2 pi u_(2p+1). */
+static void pair(const EstNormals *normals, uint64_t p, double *radius, double *angle)
 {
-    uint64_t first = 2u * normals->drawn;
-    double u = est_uniform(normals->seed, first);
-    double v = est_uniform(normals->seed, first + 1u);
-    normals->drawn += 1u;
-    return sqrt(-2.0 * log(u)) * cos(TWO_PI * v);
+    *radius = sqrt(-2.0 * log(est_uniform(normals->seed, 2u * p)));
+    *angle = TWO_PI * est_uniform(normals->seed, 2u * p + 1u);
 }
 
+/* Normals.draw of one: normal j is radius cos(angle) of pair j/2 for even j, sin for odd. */
+double est_normals_next(EstNormals *normals)
+{
+    double radius, angle;
+    uint64_t j = normals->drawn;
+    pair(normals, j / 2u, &radius, &angle);
+    normals->drawn += 1u;
+    return j % 2u == 0u ? radius * cos(angle) : radius * sin(angle);
+}
+
+/* Normals.draw: the next count normals, both outputs of each pair used. */
 void est_normals_draw(EstNormals *normals, size_t count, double *out)
 {
-    size_t i;
-    for (i = 0; i < count; i++) {
+    size_t i = 0;
+    if (count > 0 && normals->drawn % 2u == 1u) {
+        out[i++] = est_normals_next(normals);
+    }
+    for (; i + 1 < count; i += 2) {
+        double radius, angle;
+        pair(normals, normals->drawn / 2u, &radius, &angle);
+        out[i] = radius * cos(angle);
+        out[i + 1] = radius * sin(angle);
+        normals->drawn += 2u;
+    }
+    if (i < count) {
         out[i] = est_normals_next(normals);
     }
 }

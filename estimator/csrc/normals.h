@@ -4,12 +4,13 @@
  *
  * Counter-based: uniform k of seed s is SplitMix64's finaliser of the counter
  * s + (k + 1) gamma (all arithmetic modulo 2^64; Steele, Lea & Flood, OOPSLA
- * 2014), u = (floor(z / 2^11) + 1/2) 2^-53 in (0, 1); normal j is the
- * Box-Muller transform sqrt(-2 ln u_2j) cos(2 pi u_2j+1). The whole state is
- * the seed and the number of normals drawn so far (Normals.seed, Normals.drawn).
+ * 2014), u = (floor(z / 2^11) + 1/2) 2^-53 in (0, 1); normals 2p and 2p + 1
+ * are the two Box-Muller outputs sqrt(-2 ln u_2p) cos(2 pi u_2p+1) and
+ * sqrt(-2 ln u_2p) sin(2 pi u_2p+1). The whole state is the seed and the number
+ * of normals drawn so far (Normals.seed, Normals.drawn).
  *
  * The integers and the uniforms are exact, so they equal numpy's bit for bit;
- * log, cos and sqrt are libm's, which numpy's vectorised loops may round one
+ * log, cos, sin and sqrt are libm's, which numpy's vectorised loops may round one
  * unit in the last place differently: the normals agree to about 1e-16.
  *
  * C99, libm only; no allocation and no globals.

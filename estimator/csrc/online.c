@@ -123,8 +123,9 @@ static int enkf_predict(EstEstimator *e, const double u[3], double dt, const dou
     for (c = 0; c < count; c++) {
         for (i = 0; i < n; i++) {
             double *member = &X[6 * i], w[6], v[3], E[9], d[9], new_alpha[3];
+            est_normals_draw(&e->normals, 6u, w);
             for (k = 0; k < 6; k++) { /* w = draw * sigma */
-                w[k] = est_normals_next(&e->normals) * sigma[k];
+                w[k] *= sigma[k];
             }
             for (k = 0; k < 3; k++) { /* -omega * step, omega = u - beta - w */
                 v[k] = -(u[k] - member[3 + k] - w[k]) * step;
