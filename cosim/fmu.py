@@ -31,6 +31,7 @@ from fmpy.fmi2 import (
 from fmpy.logging import addLoggerProxy
 
 _STATUS = ("OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING")
+_WARNING = 1  # fmi2Warning: a raw call's status above it is a failure
 # The FMU's memory callbacks: fmpy's calloc and free, the C runtime's on every
 # platform (msvcrt on Windows, libc elsewhere), as fmpy's own default callbacks.
 _ALLOCATE = fmi2CallbackAllocateMemoryTYPE(calloc)
@@ -91,19 +92,20 @@ class Block:
         self._vr = (fmi2ValueReference * len(names))(*references)
         self._values = (_C_TYPES[kind] * len(names))()
         self.array = np.ctypeslib.as_array(self._values)
-        self._get = getattr(slave.fmu, f"fmi2Get{kind}")
-        self._set = getattr(slave.fmu, f"fmi2Set{kind}")
+        self._get, self._set = slave.raw(f"fmi2Get{kind}"), slave.raw(f"fmi2Set{kind}")
         self._slave = slave
 
     def get(self) -> np.ndarray:
         """The current values (a view valid until the next ``get``)."""
-        self._get(self._slave.fmu.component, self._vr, len(self._vr), self._values)
+        self._slave.check(self._get(self._slave.fmu.component, self._vr, len(self._vr),
+                                    self._values), self._get)
         return self.array
 
     def set(self, values: Iterable[float]) -> None:
         """Set all variables of the block."""
         self.array[:] = values
-        self._set(self._slave.fmu.component, self._vr, len(self._vr), self._values)
+        self._slave.check(self._set(self._slave.fmu.component, self._vr, len(self._vr),
+                                    self._values), self._set)
 
 
 class Slave:
@@ -137,6 +139,7 @@ class Slave:
         global _loaded
         _loaded = True
         self.fmu.instantiate(callbacks=self._callbacks, loggingOn=logging)
+        self._do_step = self.raw("fmi2DoStep")
 
     def _make_callbacks(self) -> fmi2CallbackFunctions:
         _MESSAGES[self.fmu.instanceName] = self.messages
@@ -157,6 +160,21 @@ class Slave:
     def block(self, names: Sequence[str]) -> Block:
         """A ``Block`` for the variables ``names`` (all of one type)."""
         return Block(self, names)
+
+    def raw(self, function: str) -> Any:
+        """The FMU's C function ``function`` as fmpy loaded it (argument types set).
+
+        The per-step path calls these directly, without fmpy's Python wrapper
+        (about 1 us per call), and checks the status with ``check``.
+        """
+        return getattr(self.fmu.dll, function)
+
+    def check(self, status: int, function: Any) -> None:
+        """Raise ``FmuError`` with the log when a raw call returned worse than fmi2Warning."""
+        if status > _WARNING:
+            label = _STATUS[status] if status < len(_STATUS) else str(status)
+            name = function.__name__.removeprefix("fmi2")  # as fmpy's methods: doStep
+            raise self._failure(name[0].lower() + name[1:], RuntimeError(f"status {label}"))
 
     def call(self, function: str, *args: Any) -> Any:
         """Call an fmpy ``FMU2Slave`` method; a failure raises ``FmuError`` with the log."""
@@ -210,10 +228,7 @@ class Slave:
 
     def do_step(self, time: float, step: float) -> None:
         """``doStep(time, step)``."""
-        try:
-            self.fmu.fmi2DoStep(self.fmu.component, time, step, 1)
-        except Exception as error:
-            raise self._failure("doStep", error) from None
+        self.check(self._do_step(self.fmu.component, time, step, 1), self._do_step)
 
     def get_state(self) -> Any:
         """An FMU state handle (``fmi2GetFMUstate``); free it with ``free_state``."""
