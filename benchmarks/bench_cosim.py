@@ -4,19 +4,30 @@ Runs ``cosim.master.cosimulate`` for ``--duration`` s of scenario 3 (hover in
 wind; any scenario holds its final hover past its end) at 100 Hz and prints
 wall time, real-time factor, microseconds per communication step, and the
 peak resident memory before and after (``resource.getrusage``); ``--estimator``
-picks the native or the pythonfmu estimator FMU. Run from the
-repository root: ``python benchmarks/bench_cosim.py --duration 3600``.
+picks the native or the pythonfmu estimator FMU. The named baseline, in the
+same run: the do-nothing twins of both FMUs (``do_nothing.py``: the same
+variables, a ``doStep`` that does nothing) driven by the same master for the
+same duration, so the ratio is what our two FMUs cost above pythonfmu and fmpy
+themselves. Run from the repository root:
+``python benchmarks/bench_cosim.py --duration 3600``.
 """
 
 from __future__ import annotations
 
 import argparse
 import resource
+import sys
+import tempfile
 import time
+from pathlib import Path
 
-from cosim.estimators import ESTIMATORS, choose
-from cosim.fmu import exit_process
-from cosim.master import CosimConfig, cosimulate, ensure_fmus
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import do_nothing  # noqa: E402
+
+from cosim.estimators import ESTIMATORS, choose  # noqa: E402
+from cosim.fmu import exit_process  # noqa: E402
+from cosim.master import CosimConfig, cosimulate, ensure_fmus  # noqa: E402
 
 
 def _peak_mb() -> float:
@@ -45,6 +56,16 @@ def main() -> None:
           f"{wall / steps * 1e6:.0f} us per step (estimator doStep "
           f"{run.estimates[args.filter].step_time * 1e6:.0f} us)")
     print(f"peak RSS: {before:.0f} MB before the run, {_peak_mb():.0f} MB after")
+    with tempfile.TemporaryDirectory() as folder:
+        twins = (do_nothing.build(estimator_fmu, Path(folder)),
+                 do_nothing.build(plant_fmu, Path(folder)))
+        start = time.perf_counter()
+        cosimulate(CosimConfig(scenario=args.scenario, filters=(args.filter,),
+                               duration=args.duration), *twins)
+        floor = time.perf_counter() - start
+    print(f"baseline, the do-nothing twins of both FMUs, same master: {floor:.1f} s wall, "
+          f"real-time factor {args.duration / floor:.1f}, {floor / steps * 1e6:.0f} us per "
+          f"step; ours / baseline: {wall / floor:.2f}")
     exit_process(0)
 
 

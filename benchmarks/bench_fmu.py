@@ -11,8 +11,9 @@ For each filter, the same samples (10 s of the tests' truth generator at
 and the difference is the FMU overhead per step; the last column is
 ``AttitudeEstimatorNative.fmu`` (the C core behind a C FMI wrapper) stepped the
 same way. A named baseline shows the
-floor: ``minimal_slave.py``, a pythonfmu slave with the same inputs and
-outputs whose ``do_step`` does nothing, stepped the same way. Instantiation
+floor: the estimator FMU's do-nothing twin (``do_nothing.py``: a pythonfmu
+slave with the same variables whose ``do_step`` does nothing), stepped the
+same way. Instantiation
 plus initialisation (the first ``exitInitializationMode`` included) is timed too.
 Run with ``python benchmarks/bench_fmu.py`` from the repository root; the
 best of ``--repeat`` runs is reported.
@@ -22,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -29,7 +31,9 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
+sys.path.insert(0, str(ROOT / "benchmarks"))
 
+import do_nothing  # noqa: E402
 from truth import generate  # noqa: E402
 
 from cosim.estimator_io import ESTIMATE, SENSORS  # noqa: E402
@@ -74,24 +78,6 @@ def fmu(path: Path, name: str, u: np.ndarray, dt: float) -> tuple[float, float]:
     return per_step, setup
 
 
-def floor(u: np.ndarray, dt: float) -> float:
-    """us per step of the do-nothing pythonfmu slave with the estimator's I/O."""
-    import tempfile
-
-    from pythonfmu import FmuBuilder
-
-    with tempfile.TemporaryDirectory() as folder:
-        path = FmuBuilder.build_FMU(ROOT / "benchmarks" / "minimal_slave.py", dest=folder)
-        slave = Slave(path, "floor", logging=False)
-        slave.setup(0.0)
-        inputs = slave.block([f"u{i}" for i in range(9)])
-        outputs, status = slave.block([f"y{i}" for i in range(13)]), slave.block(["s"])
-        slave.exit_initialization()
-        per_step = _per_step(slave, inputs, outputs, status, u, dt)
-        slave.close()
-    return per_step
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=3, help="runs; the best is reported")
@@ -102,7 +88,9 @@ def main() -> None:
     estimator_fmu, _ = ensure_fmus()
     native_fmu = estimator_fmu.with_name("AttitudeEstimatorNative.fmu")  # built beside it
     print(f"{len(u)} steps per run, best of {args.repeat}")
-    base = min(floor(u, 0.01) for _ in range(args.repeat))
+    with tempfile.TemporaryDirectory() as folder:
+        twin = do_nothing.build(estimator_fmu, Path(folder))
+        base = min(fmu(twin, "ekf", u, 0.01)[0] for _ in range(args.repeat))
     print(f"baseline: do-nothing pythonfmu slave, same I/O: {base * 1e6:.1f} us per step")
     print(f"{'filter':>6}  {'library us':>10}  {'FMU us':>8}  {'overhead us':>11}  "
           f"{'FMU / baseline':>14}  {'instantiate+init s':>18}  {'native FMU us':>13}")
