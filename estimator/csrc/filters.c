@@ -122,6 +122,29 @@ static void set_prediction(EstInnovation *out, const EstMeasurement *m, const do
     }
 }
 
+/*
+ * The innovation record of m, the same for the three filters: y_hat, S = Pyy + R
+ * and Pxy from the predicted measurement's covariance Pyy (dim x dim) and the
+ * cross covariance Pxy (6 x dim), both packed.
+ */
+static void set_innovation(EstInnovation *out, const EstMeasurement *m, const double y_hat[3],
+                           const double Pyy[9], const double Pxy[18])
+{
+    double S[9], R[9];
+    int dim = m->dim, i;
+    EstInnovation result;
+    pack(dim, dim, &m->R[0][0], R);
+    for (i = 0; i < dim * dim; i++) {
+        S[i] = Pyy[i] + R[i];
+    }
+    memset(&result, 0, sizeof result);
+    set_prediction(&result, m, y_hat);
+    unpack(dim, dim, S, &result.S[0][0]);
+    unpack(6, dim, Pxy, &result.Pxy[0][0]);
+    unpack(dim, dim, R, &result.R[0][0]);
+    *out = result;
+}
+
 /* ---- estimator/base.py: GaussianFilter ------------------------------------------ */
 
 /* GaussianFilter._canonicalize (BRANCH_SWITCH @ P @ BRANCH_SWITCH: theta's row and column
@@ -190,24 +213,14 @@ int est_ekf_predict(const EstModel *model, double max_substep, EstGaussian *stat
 /* CDEKF.innovation */
 int est_ekf_innovation(const EstGaussian *state, const EstMeasurement *m, EstInnovation *out)
 {
-    double y_hat[3], H[18], Pxy[18], S[9], R[9];
-    int dim = m->dim, i;
-    EstInnovation result;
+    double y_hat[3], H[18], Pxy[18], Pyy[9];
+    int dim = m->dim;
     if (est_measurement_h_and_H(m, state->x, y_hat, H) != EST_OK) {
         return EST_BAD_ARGUMENT;
     }
     est_la_mul_bt(6, 6, dim, &state->P[0][0], H, Pxy); /* P @ H.T */
-    est_la_mul(dim, 6, dim, H, Pxy, S);                 /* H @ Pxy */
-    pack(dim, dim, &m->R[0][0], R);
-    for (i = 0; i < dim * dim; i++) {
-        S[i] += R[i];
-    }
-    memset(&result, 0, sizeof result);
-    set_prediction(&result, m, y_hat);
-    unpack(dim, dim, S, &result.S[0][0]);
-    unpack(6, dim, Pxy, &result.Pxy[0][0]);
-    unpack(dim, dim, R, &result.R[0][0]);
-    *out = result;
+    est_la_mul(dim, 6, dim, H, Pxy, Pyy);               /* H @ Pxy */
+    set_innovation(out, m, y_hat, Pyy, Pxy);
     return EST_OK;
 }
 
@@ -453,10 +466,9 @@ int est_ukf_predict(const EstModel *model, double max_substep, const EstUKFWeigh
 int est_ukf_innovation(const EstUKFWeights *weights, const EstGaussian *state,
                        const EstMeasurement *m, EstInnovation *out, int *fallbacks)
 {
-    double Xi[6 * POINTS], Y[3 * POINTS], Dx[9], y_hat[3], Pxy_local[18], Pxy[18], S[9], R[9];
+    double Xi[6 * POINTS], Y[3 * POINTS], Dx[9], y_hat[3], Pxy_local[18], Pxy[18], Pyy[9];
     double A_now[9], T_inv[36];
     int dim = m->dim, i, k;
-    EstInnovation result;
     if (est_measurement_check(m) != EST_OK) {
         return EST_BAD_ARGUMENT;
     }
@@ -482,20 +494,11 @@ int est_ukf_innovation(const EstUKFWeights *weights, const EstGaussian *state,
         }
     }
     spread(weights, 6, Xi, dim, Y, y_hat, Pxy_local);
-    spread(weights, dim, Y, dim, Y, NULL, S);
+    spread(weights, dim, Y, dim, Y, NULL, Pyy);
     est_A(state->x, A_now);
     block_diagonal(A_now, T_inv);
     est_la_mul(6, 6, dim, T_inv, Pxy_local, Pxy); /* to_euler(x[:3]) @ Pxy */
-    pack(dim, dim, &m->R[0][0], R);
-    for (i = 0; i < dim * dim; i++) {
-        S[i] += R[i];
-    }
-    memset(&result, 0, sizeof result);
-    set_prediction(&result, m, y_hat);
-    unpack(dim, dim, S, &result.S[0][0]);
-    unpack(6, dim, Pxy, &result.Pxy[0][0]);
-    unpack(dim, dim, R, &result.R[0][0]);
-    *out = result;
+    set_innovation(out, m, y_hat, Pyy, Pxy);
     return EST_OK;
 }
 
@@ -729,9 +732,8 @@ int est_enkf_predict(const EstModel *model, double max_substep, int n, double *X
 /* CDEnKF.innovation */
 int est_enkf_innovation(int n, const double *X, const EstMeasurement *m, EstInnovation *out)
 {
-    double x_mean[6], y_hat[3], y[3], dX[6], dY[3], S[9], Pxy[18], R[9], scale;
+    double x_mean[6], y_hat[3], y[3], dX[6], dY[3], Pyy[9], Pxy[18], scale;
     int dim = m->dim, i, a, b;
-    EstInnovation result;
     if (bad_size(n) || est_measurement_check(m) != EST_OK) {
         return EST_BAD_ARGUMENT;
     }
@@ -749,7 +751,7 @@ int est_enkf_innovation(int n, const double *X, const EstMeasurement *m, EstInno
         for (a = 0; a < dim; a++) { /* (scale * dY.T) @ dY */
             for (b = 0; b < dim; b++) {
                 double p = scale * dY[a] * dY[b];
-                S[dim * a + b] = i == 0 ? p : S[dim * a + b] + p;
+                Pyy[dim * a + b] = i == 0 ? p : Pyy[dim * a + b] + p;
             }
         }
         for (a = 0; a < 6; a++) { /* (scale * dX.T) @ dY */
@@ -759,16 +761,7 @@ int est_enkf_innovation(int n, const double *X, const EstMeasurement *m, EstInno
             }
         }
     }
-    pack(dim, dim, &m->R[0][0], R);
-    for (a = 0; a < dim * dim; a++) {
-        S[a] += R[a];
-    }
-    memset(&result, 0, sizeof result);
-    set_prediction(&result, m, y_hat);
-    unpack(dim, dim, S, &result.S[0][0]);
-    unpack(6, dim, Pxy, &result.Pxy[0][0]);
-    unpack(dim, dim, R, &result.R[0][0]);
-    *out = result;
+    set_innovation(out, m, y_hat, Pyy, Pxy);
     return EST_OK;
 }
 
