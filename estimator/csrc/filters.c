@@ -674,56 +674,81 @@ int est_enkf_reset(int n, double *X, const double x0[6], const double L[36],
     return est_enkf_normalize(n, X);
 }
 
+/* CDEnKF.predict's noise: substeps, sigma and the first rotation E0 */
+int est_enkf_substeps(const EstModel *model, double max_substep, double dt,
+                      const double *rotation, double rotation_variance, EstEnKFSubsteps *out)
+{
+    double step, rate_variance;
+    int count, k;
+    if (est_substeps(dt, max_substep, &count, &step) != EST_OK || !(step > 0.0)) {
+        return EST_BAD_ARGUMENT;
+    }
+    out->count = count;
+    out->step = step;
+    rate_variance = pow(model->gyro_noise_density, 2.0) / step
+                    + rotation_variance / (double)count / pow(step, 2.0);
+    for (k = 0; k < 3; k++) {
+        out->sigma[k] = sqrt(rate_variance);
+        out->sigma[3 + k] = model->gyro_bias_drift * sqrt(step);
+    }
+    if (rotation != NULL) {
+        est_so3_exp(rotation, out->E0);
+    } else {
+        for (k = 0; k < 9; k++) {
+            out->E0[k] = k % 4 == 0 ? 1.0 : 0.0; /* np.eye(3) */
+        }
+    }
+    return EST_OK;
+}
+
+/* CDEnKF.predict's substep of one member */
+void est_enkf_member_substep(const EstEnKFSubsteps *substeps, const double u[3],
+                             const double z[6], int first, double ref[3], double member[6])
+{
+    double w[6], v[3], E[9], d[9], new_alpha[3], step = substeps->step;
+    int k;
+    for (k = 0; k < 6; k++) { /* w = draw * sigma */
+        w[k] = z[k] * substeps->sigma[k];
+    }
+    for (k = 0; k < 3; k++) { /* -omega * step, omega = u - beta - w */
+        v[k] = -(u[k] - member[3 + k] - w[k]) * step;
+    }
+    est_so3_exp(v, E);
+    est_la_mul(3, 3, 3, E, substeps->E0, E);
+    /* rotate_attitude on the stack: nearest to member 0's own continuation */
+    est_D(member, d);
+    est_la_mul(3, 3, 3, E, d, d);
+    est_euler_from_dcm_stacked(d, new_alpha);
+    if (first) {
+        est_nearest_equivalent(new_alpha, member, ref);
+    }
+    est_nearest_equivalent(new_alpha, ref, member);
+    for (k = 3; k < 6; k++) {
+        member[k] += w[k];
+    }
+}
+
 /* CDEnKF.predict */
 int est_enkf_predict(const EstModel *model, double max_substep, int n, double *X,
                      const double u[3], double dt, const double *rotation,
                      double rotation_variance, const double *normals, size_t available)
 {
-    double step, rate_variance, sigma[6], E0[9], ref[3];
-    int count, c, i, k;
-    if (bad_size(n) || est_substeps(dt, max_substep, &count, &step) != EST_OK
-        || !(step > 0.0) || available / 6 / (size_t)n < (size_t)count) {
+    EstEnKFSubsteps substeps;
+    double ref[3];
+    int c, i, k;
+    if (bad_size(n)
+        || est_enkf_substeps(model, max_substep, dt, rotation, rotation_variance, &substeps)
+               != EST_OK
+        || available / 6 / (size_t)n < (size_t)substeps.count) {
         return EST_BAD_ARGUMENT;
     }
-    rate_variance = pow(model->gyro_noise_density, 2.0) / step
-                    + rotation_variance / (double)count / pow(step, 2.0);
-    for (k = 0; k < 3; k++) {
-        sigma[k] = sqrt(rate_variance);
-        sigma[3 + k] = model->gyro_bias_drift * sqrt(step);
-    }
-    if (rotation != NULL) {
-        est_so3_exp(rotation, E0);
-    } else {
-        for (k = 0; k < 9; k++) {
-            E0[k] = k % 4 == 0 ? 1.0 : 0.0; /* np.eye(3) */
-        }
-    }
-    for (c = 0; c < count; c++) {
+    for (c = 0; c < substeps.count; c++) {
         const double *z = &normals[(size_t)c * (size_t)n * 6];
         for (i = 0; i < n; i++) {
-            double *member = &X[6 * i], w[6], v[3], E[9], d[9], new_alpha[3];
-            for (k = 0; k < 6; k++) { /* w = draw * sigma */
-                w[k] = z[6 * i + k] * sigma[k];
-            }
-            for (k = 0; k < 3; k++) { /* -omega * step, omega = u - beta - w */
-                v[k] = -(u[k] - member[3 + k] - w[k]) * step;
-            }
-            est_so3_exp(v, E);
-            est_la_mul(3, 3, 3, E, E0, E);
-            /* rotate_attitude on the stack: nearest to member 0's own continuation */
-            est_D(member, d);
-            est_la_mul(3, 3, 3, E, d, d);
-            est_euler_from_dcm_stacked(d, new_alpha);
-            if (i == 0) {
-                est_nearest_equivalent(new_alpha, member, ref);
-            }
-            est_nearest_equivalent(new_alpha, ref, member);
-            for (k = 3; k < 6; k++) {
-                member[k] += w[k];
-            }
+            est_enkf_member_substep(&substeps, u, &z[6 * i], i == 0, ref, &X[6 * i]);
         }
         for (k = 0; k < 9; k++) {
-            E0[k] = k % 4 == 0 ? 1.0 : 0.0;
+            substeps.E0[k] = k % 4 == 0 ? 1.0 : 0.0;
         }
     }
     return est_enkf_normalize(n, X);

@@ -175,6 +175,26 @@ int est_enkf_predict(const EstModel *model, double max_substep, int n, double *X
                      const double u[3], double dt, const double *rotation,
                      double rotation_variance, const double *normals, size_t available);
 
+/* CDEnKF.predict's substeps of dt seconds, est_enkf_predict's and online.c's. */
+typedef struct {
+    int count;       /* base.substeps */
+    double step;     /* s, each substep */
+    double sigma[6]; /* one-sigma of a member's rate noise (rad/s) and bias step (rad/s) */
+    double E0[9];    /* this substep's rotation: exp([rotation]x), then the caller sets I */
+} EstEnKFSubsteps;
+
+/* The substeps, sigma and E0 of est_enkf_predict; EST_BAD_ARGUMENT as it. */
+int est_enkf_substeps(const EstModel *model, double max_substep, double dt,
+                      const double *rotation, double rotation_variance, EstEnKFSubsteps *out);
+
+/*
+ * One substep of one member with its six standard normals z: w = z sigma,
+ * E0 then the held rate u - beta - w, the attitude nearest ref (which the
+ * first member of each substep sets to its own continuation), beta + w.
+ */
+void est_enkf_member_substep(const EstEnKFSubsteps *substeps, const double u[3],
+                             const double z[6], int first, double ref[3], double member[6]);
+
 /* CDEnKF.innovation: ensemble statistics of the members' predicted measurements. */
 int est_enkf_innovation(int n, const double *X, const EstMeasurement *m, EstInnovation *out);
 

@@ -3,8 +3,8 @@
  * method. Private helpers are static and name the Python method they mirror.
  *
  * The filters are those of filters.h, picked by params.filter where the Python
- * calls self.filter's methods. The CDEnKF's prediction is the loop of
- * est_enkf_predict written again here with the normals drawn member by member
+ * calls self.filter's methods. The CDEnKF's prediction is est_enkf_predict's
+ * loop around est_enkf_member_substep with the normals drawn member by member
  * from normals.c (the order of CDEnKF.predict's draw of (N, 6) per substep),
  * so that no buffer of count * N * 6 normals is needed; its reset draws the
  * N x 6 normals into the member array itself, which est_enkf_reset reads row
@@ -101,53 +101,25 @@ static int filter_reset(EstEstimator *e, const double x0[6], const double P0[36]
 static int enkf_predict(EstEstimator *e, const double u[3], double dt, const double *rotation,
                         double rotation_variance)
 {
-    const EstModel *model = &e->params.model;
-    double step, rate_variance, sigma[6], E0[9], ref[3], *X = e->X;
-    int n = e->params.ensemble_size, count, c, i, k;
-    if (est_substeps(dt, e->params.max_substep, &count, &step) != EST_OK || !(step > 0.0)) {
+    EstEnKFSubsteps substeps;
+    double ref[3], z[6];
+    int n = e->params.ensemble_size, c, i, k;
+    if (est_enkf_substeps(&e->params.model, e->params.max_substep, dt, rotation,
+                          rotation_variance, &substeps) != EST_OK) {
         return EST_BAD_ARGUMENT;
     }
-    rate_variance = pow(model->gyro_noise_density, 2.0) / step
-                    + rotation_variance / (double)count / pow(step, 2.0);
-    for (k = 0; k < 3; k++) {
-        sigma[k] = sqrt(rate_variance);
-        sigma[3 + k] = model->gyro_bias_drift * sqrt(step);
-    }
-    if (rotation != NULL) {
-        est_so3_exp(rotation, E0);
-    } else {
-        for (k = 0; k < 9; k++) {
-            E0[k] = k % 4 == 0 ? 1.0 : 0.0; /* np.eye(3) */
-        }
-    }
-    for (c = 0; c < count; c++) {
+    for (c = 0; c < substeps.count; c++) {
         for (i = 0; i < n; i++) {
-            double *member = &X[6 * i], w[6], v[3], E[9], d[9], new_alpha[3];
-            for (k = 0; k < 6; k++) { /* w = draw * sigma */
-                w[k] = est_normals_next(&e->normals) * sigma[k];
+            for (k = 0; k < 6; k++) {
+                z[k] = est_normals_next(&e->normals);
             }
-            for (k = 0; k < 3; k++) { /* -omega * step, omega = u - beta - w */
-                v[k] = -(u[k] - member[3 + k] - w[k]) * step;
-            }
-            est_so3_exp(v, E);
-            est_la_mul(3, 3, 3, E, E0, E);
-            /* rotate_attitude on the stack: nearest to member 0's own continuation */
-            est_D(member, d);
-            est_la_mul(3, 3, 3, E, d, d);
-            est_euler_from_dcm_stacked(d, new_alpha);
-            if (i == 0) {
-                est_nearest_equivalent(new_alpha, member, ref);
-            }
-            est_nearest_equivalent(new_alpha, ref, member);
-            for (k = 3; k < 6; k++) {
-                member[k] += w[k];
-            }
+            est_enkf_member_substep(&substeps, u, z, i == 0, ref, &e->X[6 * i]);
         }
         for (k = 0; k < 9; k++) {
-            E0[k] = k % 4 == 0 ? 1.0 : 0.0;
+            substeps.E0[k] = k % 4 == 0 ? 1.0 : 0.0;
         }
     }
-    return est_enkf_normalize(n, X);
+    return est_enkf_normalize(n, e->X);
 }
 
 /* self.filter.predict(u, dt, rotation, rotation_variance) */
