@@ -409,34 +409,58 @@ static fmi2Status ae_check(AeInstance *c, const char *function, const fmi2ValueR
     return fmi2OK;
 }
 
-fmi2Status fmi2GetReal(fmi2Component component, const fmi2ValueReference vr[], size_t nvr,
-                       fmi2Real value[]) {
+/* fmi2Get<Type> of Real, Integer or Boolean (`type` 'R', 'I', 'B'): all are doubles in values. */
+static fmi2Status ae_get(fmi2Component component, const char *function,
+                         const fmi2ValueReference vr[], size_t nvr, void *value, char type) {
     AeInstance *c = (AeInstance *)component;
     size_t i;
     if (c == NULL) return fmi2Error;
-    if (ae_check(c, "fmi2GetReal", vr, nvr, value, 'R', 0) != fmi2OK) return fmi2Error;
-    for (i = 0; i < nvr; ++i) value[i] = c->s.values[vr[i]];
+    if (ae_check(c, function, vr, nvr, value, type, 0) != fmi2OK) return fmi2Error;
+    for (i = 0; i < nvr; ++i) {
+        double v = c->s.values[vr[i]];
+        if (type == 'R')
+            ((fmi2Real *)value)[i] = v;
+        else if (type == 'I')
+            ((fmi2Integer *)value)[i] = (fmi2Integer)v;
+        else
+            ((fmi2Boolean *)value)[i] = v != 0.0 ? fmi2True : fmi2False;
+    }
     return fmi2OK;
+}
+
+/* fmi2Set<Type>, the same three types, after ae_check's setting checks. */
+static fmi2Status ae_set(fmi2Component component, const char *function,
+                         const fmi2ValueReference vr[], size_t nvr, const void *value,
+                         char type) {
+    AeInstance *c = (AeInstance *)component;
+    size_t i;
+    if (c == NULL) return fmi2Error;
+    if (ae_check(c, function, vr, nvr, value, type, 1) != fmi2OK) return fmi2Error;
+    for (i = 0; i < nvr; ++i) {
+        double *v = &c->s.values[vr[i]];
+        if (type == 'R')
+            *v = ((const fmi2Real *)value)[i];
+        else if (type == 'I')
+            *v = (double)((const fmi2Integer *)value)[i];
+        else
+            *v = ((const fmi2Boolean *)value)[i] != fmi2False ? 1.0 : 0.0;
+    }
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetReal(fmi2Component component, const fmi2ValueReference vr[], size_t nvr,
+                       fmi2Real value[]) {
+    return ae_get(component, "fmi2GetReal", vr, nvr, value, 'R');
 }
 
 fmi2Status fmi2GetInteger(fmi2Component component, const fmi2ValueReference vr[], size_t nvr,
                           fmi2Integer value[]) {
-    AeInstance *c = (AeInstance *)component;
-    size_t i;
-    if (c == NULL) return fmi2Error;
-    if (ae_check(c, "fmi2GetInteger", vr, nvr, value, 'I', 0) != fmi2OK) return fmi2Error;
-    for (i = 0; i < nvr; ++i) value[i] = (fmi2Integer)c->s.values[vr[i]];
-    return fmi2OK;
+    return ae_get(component, "fmi2GetInteger", vr, nvr, value, 'I');
 }
 
 fmi2Status fmi2GetBoolean(fmi2Component component, const fmi2ValueReference vr[], size_t nvr,
                           fmi2Boolean value[]) {
-    AeInstance *c = (AeInstance *)component;
-    size_t i;
-    if (c == NULL) return fmi2Error;
-    if (ae_check(c, "fmi2GetBoolean", vr, nvr, value, 'B', 0) != fmi2OK) return fmi2Error;
-    for (i = 0; i < nvr; ++i) value[i] = c->s.values[vr[i]] != 0.0 ? fmi2True : fmi2False;
-    return fmi2OK;
+    return ae_get(component, "fmi2GetBoolean", vr, nvr, value, 'B');
 }
 
 fmi2Status fmi2GetString(fmi2Component component, const fmi2ValueReference vr[], size_t nvr,
@@ -448,32 +472,17 @@ fmi2Status fmi2GetString(fmi2Component component, const fmi2ValueReference vr[],
 
 fmi2Status fmi2SetReal(fmi2Component component, const fmi2ValueReference vr[], size_t nvr,
                        const fmi2Real value[]) {
-    AeInstance *c = (AeInstance *)component;
-    size_t i;
-    if (c == NULL) return fmi2Error;
-    if (ae_check(c, "fmi2SetReal", vr, nvr, value, 'R', 1) != fmi2OK) return fmi2Error;
-    for (i = 0; i < nvr; ++i) c->s.values[vr[i]] = value[i];
-    return fmi2OK;
+    return ae_set(component, "fmi2SetReal", vr, nvr, value, 'R');
 }
 
 fmi2Status fmi2SetInteger(fmi2Component component, const fmi2ValueReference vr[], size_t nvr,
                           const fmi2Integer value[]) {
-    AeInstance *c = (AeInstance *)component;
-    size_t i;
-    if (c == NULL) return fmi2Error;
-    if (ae_check(c, "fmi2SetInteger", vr, nvr, value, 'I', 1) != fmi2OK) return fmi2Error;
-    for (i = 0; i < nvr; ++i) c->s.values[vr[i]] = (double)value[i];
-    return fmi2OK;
+    return ae_set(component, "fmi2SetInteger", vr, nvr, value, 'I');
 }
 
 fmi2Status fmi2SetBoolean(fmi2Component component, const fmi2ValueReference vr[], size_t nvr,
                           const fmi2Boolean value[]) {
-    AeInstance *c = (AeInstance *)component;
-    size_t i;
-    if (c == NULL) return fmi2Error;
-    if (ae_check(c, "fmi2SetBoolean", vr, nvr, value, 'B', 1) != fmi2OK) return fmi2Error;
-    for (i = 0; i < nvr; ++i) c->s.values[vr[i]] = value[i] != fmi2False ? 1.0 : 0.0;
-    return fmi2OK;
+    return ae_set(component, "fmi2SetBoolean", vr, nvr, value, 'B');
 }
 
 fmi2Status fmi2SetString(fmi2Component component, const fmi2ValueReference vr[], size_t nvr,
@@ -728,40 +737,40 @@ fmi2Status fmi2DoStep(fmi2Component component, fmi2Real currentCommunicationPoin
     return fmi2OK;
 }
 
+/* fmi2Get*Status: doStep is synchronous, so there is no pending status. */
+static fmi2Status ae_no_status(fmi2Component component) {
+    return component == NULL ? fmi2Error : fmi2Discard;
+}
+
 fmi2Status fmi2GetStatus(fmi2Component component, const fmi2StatusKind s, fmi2Status *value) {
     (void)s;
     (void)value;
-    if (component == NULL) return fmi2Error;
-    return fmi2Discard; /* doStep is synchronous: there is no pending status */
+    return ae_no_status(component);
 }
 
 fmi2Status fmi2GetRealStatus(fmi2Component component, const fmi2StatusKind s, fmi2Real *value) {
     (void)s;
     (void)value;
-    if (component == NULL) return fmi2Error;
-    return fmi2Discard;
+    return ae_no_status(component);
 }
 
 fmi2Status fmi2GetIntegerStatus(fmi2Component component, const fmi2StatusKind s,
                                 fmi2Integer *value) {
     (void)s;
     (void)value;
-    if (component == NULL) return fmi2Error;
-    return fmi2Discard;
+    return ae_no_status(component);
 }
 
 fmi2Status fmi2GetBooleanStatus(fmi2Component component, const fmi2StatusKind s,
                                 fmi2Boolean *value) {
     (void)s;
     (void)value;
-    if (component == NULL) return fmi2Error;
-    return fmi2Discard;
+    return ae_no_status(component);
 }
 
 fmi2Status fmi2GetStringStatus(fmi2Component component, const fmi2StatusKind s,
                                fmi2String *value) {
     (void)s;
     (void)value;
-    if (component == NULL) return fmi2Error;
-    return fmi2Discard;
+    return ae_no_status(component);
 }
