@@ -32,6 +32,7 @@ import subprocess
 import warnings
 from pathlib import Path
 
+import c_driver
 import numpy as np
 import pytest
 from truth import MAG_REF, generate
@@ -67,18 +68,7 @@ LARGEST: dict[str, float] = {}
 @pytest.fixture(scope="module")
 def core() -> ctypes.CDLL:
     """The compiled core the estimator loads (skips without gcc, fails if gcc is there)."""
-    loaded = compiled.load()
-    if loaded.library is None:
-        if shutil.which("gcc") is None:
-            pytest.skip(f"no gcc, so no compiled core: {loaded.reason}")
-        pytest.fail(f"gcc is installed but the compiled core is not available: {loaded.reason}")
-    return loaded.library
-
-
-def _gcc() -> str:
-    if shutil.which("gcc") is None:
-        pytest.skip("gcc is not installed")
-    return "gcc"
+    return c_driver.library(compiled.load())
 
 
 # --- comparisons ------------------------------------------------------------------------
@@ -789,7 +779,7 @@ def _api() -> list[str]:
 
 def test_core_compiles_cleanly_and_exports_only_est_symbols(tmp_path):
     """gcc -std=c99 -pedantic -Wall -Wextra -Werror -O2 (``ccore.build.CFLAGS``)."""
-    _gcc()
+    c_driver.gcc()
     library = cbuild.compile_library(ESTIMATOR, tmp_path, "linux64")
     symbols = subprocess.run(["nm", "-D", "--defined-only", str(library)], check=True,
                              capture_output=True, text=True).stdout
@@ -811,54 +801,28 @@ def test_win64_dll_compiles_cleanly(tmp_path):
 # --- sanitizers and valgrind ----------------------------------------------------------------
 
 
-def _driver(directory: Path, flags: list[str]) -> Path:
-    """The C driver linked with the core, or a skip when the toolchain cannot build it."""
-    exe = directory / "estimator_driver"
-    result = subprocess.run(
-        [_gcc(), *cbuild.CFLAGS, *flags, f"-I{ESTIMATOR / 'csrc'}", "-o", str(exe), str(DRIVER),
-         *map(str, cbuild.sources(ESTIMATOR)), "-lm"],
-        capture_output=True, text=True,
-    )
-    if result.returncode != 0:
-        pytest.skip(f"cannot build the driver with {' '.join(flags)}: {result.stderr[-300:]}")
-    return exe
-
-
 @pytest.fixture(scope="module")
 def sanitized_driver(tmp_path_factory) -> Path:
-    return _driver(tmp_path_factory.mktemp("asan"),
-                   ["-g", "-fsanitize=address,undefined", "-fno-sanitize-recover=all",
-                    "-fno-omit-frame-pointer"])
+    return c_driver.sanitized(ESTIMATOR, DRIVER, tmp_path_factory)
 
 
 @pytest.fixture(scope="module")
 def debug_driver(tmp_path_factory) -> Path:
-    return _driver(tmp_path_factory.mktemp("debug"), ["-g"])
+    return c_driver.debug(ESTIMATOR, DRIVER, tmp_path_factory)
 
 
 @pytest.mark.parametrize(("cycles", "members", "seed"), [(400, 20, 1), (150, 2, 2), (60, 101, 3)])
 def test_core_is_clean_under_address_and_undefined_behaviour_sanitizers(
     sanitized_driver, cycles, members, seed
 ):
-    result = subprocess.run(
-        [str(sanitized_driver), str(cycles), str(members), str(seed)], capture_output=True,
-        text=True, env={**os.environ, "ASAN_OPTIONS": "detect_leaks=1:abort_on_error=0",
-                        "UBSAN_OPTIONS": "print_stacktrace=1"},
-    )
-    assert result.returncode == 0, result.stderr
-    assert result.stdout.startswith("ok ")
-    assert "runtime error" not in result.stderr and "Sanitizer" not in result.stderr
+    result = c_driver.run([str(sanitized_driver), str(cycles), str(members), str(seed)],
+                          c_driver.SANITIZER_ENV)
+    assert result.stdout.startswith("ok "), result.stdout
+    c_driver.assert_sanitizer_clean(result)
 
 
 @pytest.mark.parametrize(("cycles", "members", "seed"), [(40, 10, 4), (20, 2, 5)])
 def test_core_is_clean_under_valgrind_memcheck(debug_driver, cycles, members, seed):
-    if shutil.which("valgrind") is None:
-        pytest.skip("valgrind is not installed")
-    result = subprocess.run(
-        ["valgrind", "--tool=memcheck", "--error-exitcode=99", "--leak-check=full",
-         "--errors-for-leak-kinds=all", str(debug_driver), str(cycles), str(members), str(seed)],
-        capture_output=True, text=True,
-    )
-    assert result.returncode == 0, result.stderr
-    assert "ERROR SUMMARY: 0 errors" in result.stderr, result.stderr
-    assert "definitely lost" not in result.stderr or "definitely lost: 0 bytes" in result.stderr
+    result = c_driver.run(c_driver.valgrind(str(debug_driver), str(cycles), str(members),
+                                            str(seed)))
+    c_driver.assert_valgrind_clean(result)

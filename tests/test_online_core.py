@@ -52,21 +52,18 @@ from __future__ import annotations
 import ctypes
 import json
 import math
-import os
-import shutil
-import subprocess
 import warnings
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import c_driver
 import numpy as np
 import pytest
 from test_singularity import CASES as PITCH_CASES
 from truth import MAG_REF, default_rate, generate
 
-from ccore import build as cbuild
 from estimator import EstimatorParams, Status, alignment, compiled_online, normals
 from estimator.compiled_online import CompiledEstimator
 from estimator.model import D
@@ -88,12 +85,7 @@ LARGEST: dict[str, float] = {}
 @pytest.fixture(scope="module")
 def core() -> ctypes.CDLL:
     """The compiled core with ``online.h`` declared (skips without gcc, fails if gcc is there)."""
-    loaded = compiled_online.load()
-    if loaded.library is None:
-        if shutil.which("gcc") is None:
-            pytest.skip(f"no gcc, so no compiled core: {loaded.reason}")
-        pytest.fail(f"gcc is installed but the compiled core is not available: {loaded.reason}")
-    return loaded.library
+    return c_driver.library(compiled_online.load())
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -648,64 +640,32 @@ def test_the_ensemble_is_the_numpy_one(core):
 # --- sanitizers and valgrind ----------------------------------------------------------------
 
 
-def _gcc() -> str:
-    if shutil.which("gcc") is None:
-        pytest.skip("gcc is not installed")
-    return "gcc"
-
-
-def _driver(directory: Path, flags: list[str]) -> Path:
-    """The C driver linked with the core, or a skip when the toolchain cannot build it."""
-    exe = directory / "online_driver"
-    result = subprocess.run(
-        [_gcc(), *cbuild.CFLAGS, *flags, f"-I{ESTIMATOR / 'csrc'}", "-o", str(exe), str(DRIVER),
-         *map(str, cbuild.sources(ESTIMATOR)), "-lm"],
-        capture_output=True, text=True,
-    )
-    if result.returncode != 0:
-        pytest.skip(f"cannot build the driver with {' '.join(flags)}: {result.stderr[-300:]}")
-    return exe
-
-
 @pytest.fixture(scope="module")
 def sanitized_driver(tmp_path_factory) -> Path:
-    return _driver(tmp_path_factory.mktemp("asan"),
-                   ["-g", "-fsanitize=address,undefined", "-fno-sanitize-recover=all",
-                    "-fno-omit-frame-pointer"])
+    return c_driver.sanitized(ESTIMATOR, DRIVER, tmp_path_factory)
 
 
 @pytest.fixture(scope="module")
 def debug_driver(tmp_path_factory) -> Path:
-    return _driver(tmp_path_factory.mktemp("debug"), ["-g"])
+    return c_driver.debug(ESTIMATOR, DRIVER, tmp_path_factory)
 
 
 @pytest.mark.parametrize(("steps", "members", "seed"), [(3000, 40, 1), (1000, 2, 2)])
 def test_online_core_is_clean_under_address_and_undefined_behaviour_sanitizers(
     sanitized_driver, steps, members, seed
 ):
-    result = subprocess.run(
-        [str(sanitized_driver), str(steps), str(members), str(seed)], capture_output=True,
-        text=True, env={**os.environ, "ASAN_OPTIONS": "detect_leaks=1:abort_on_error=0",
-                        "UBSAN_OPTIONS": "print_stacktrace=1"},
-    )
-    assert result.returncode == 0, result.stderr
+    result = c_driver.run([str(sanitized_driver), str(steps), str(members), str(seed)],
+                          c_driver.SANITIZER_ENV)
     assert result.stdout.startswith("ok "), result.stdout
-    assert "runtime error" not in result.stderr and "Sanitizer" not in result.stderr
+    c_driver.assert_sanitizer_clean(result)
 
 
 @pytest.mark.parametrize(("steps", "members", "seed"), [(1200, 10, 3)])
 def test_online_core_is_clean_under_valgrind_memcheck(debug_driver, steps, members, seed):
-    if shutil.which("valgrind") is None:
-        pytest.skip("valgrind is not installed")
-    result = subprocess.run(
-        ["valgrind", "--tool=memcheck", "--error-exitcode=99", "--leak-check=full",
-         "--errors-for-leak-kinds=all", str(debug_driver), str(steps), str(members), str(seed)],
-        capture_output=True, text=True,
-    )
-    assert result.returncode == 0, result.stderr[-3000:]
+    result = c_driver.run(c_driver.valgrind(str(debug_driver), str(steps), str(members),
+                                            str(seed)))
     assert result.stdout.startswith("ok "), result.stdout
-    assert "ERROR SUMMARY: 0 errors" in result.stderr, result.stderr[-3000:]
-    assert "definitely lost" not in result.stderr or "definitely lost: 0 bytes" in result.stderr
+    c_driver.assert_valgrind_clean(result)
 
 
 # --- whole sequences: run_batch on the core (est_estimator_run) -------------------------------

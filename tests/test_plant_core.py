@@ -26,6 +26,7 @@ import sys
 import zipfile
 from pathlib import Path
 
+import c_driver
 import fmu_checks
 import numpy as np
 import pytest
@@ -48,18 +49,7 @@ SETTINGS = [(True, True), (False, False), (True, False), (False, True)]
 @pytest.fixture(scope="module")
 def core():
     """The compiled core that ``Plant`` loads (skips without gcc, fails if gcc is there)."""
-    loaded = compiled.load()
-    if loaded.library is None:
-        if shutil.which("gcc") is None:
-            pytest.skip(f"no gcc, so no compiled core: {loaded.reason}")
-        pytest.fail(f"gcc is installed but the compiled core is not available: {loaded.reason}")
-    return loaded.library
-
-
-def _gcc() -> str:
-    if shutil.which("gcc") is None:
-        pytest.skip("gcc is not installed")
-    return "gcc"
+    return c_driver.library(compiled.load())
 
 
 def _plants(config: PlantConfig) -> tuple[Plant, Plant]:
@@ -236,7 +226,7 @@ def test_plain_records_round_trip():
 
 def test_core_compiles_cleanly_and_exports_only_its_api(tmp_path):
     """gcc -std=c99 -pedantic -Wall -Wextra -Werror -O2 (``ccore.build.CFLAGS``)."""
-    _gcc()
+    c_driver.gcc()
     library = cbuild.compile_library(PLANT, tmp_path, "linux64")
     symbols = subprocess.run(["nm", "-D", "--defined-only", str(library)], check=True,
                              capture_output=True, text=True).stdout
@@ -279,7 +269,7 @@ def _build_ext(tmp_path: Path, env: dict[str, str]) -> subprocess.CompletedProce
 
 
 def test_install_builds_the_core_as_a_plain_library(tmp_path):
-    _gcc()
+    c_driver.gcc()
     result = _build_ext(tmp_path, {})
     assert result.returncode == 0, result.stderr
     library = tmp_path / "lib" / "plant" / ccore.library_name("plant", TAG)
@@ -297,29 +287,14 @@ def test_install_without_a_compiler_still_succeeds(tmp_path):
 # --- sanitizers and valgrind ------------------------------------------------------------
 
 
-def _driver(directory: Path, flags: list[str]) -> Path:
-    """The C driver linked with the core, or a skip when the toolchain cannot build it."""
-    exe = directory / "plant_driver"
-    result = subprocess.run(
-        [_gcc(), *cbuild.CFLAGS, *flags, f"-I{PLANT / 'csrc'}", "-o", str(exe), str(DRIVER),
-         *map(str, cbuild.sources(PLANT)), "-lm"],
-        capture_output=True, text=True,
-    )
-    if result.returncode != 0:
-        pytest.skip(f"cannot build the driver with {' '.join(flags)}: {result.stderr[-300:]}")
-    return exe
-
-
 @pytest.fixture(scope="module")
 def sanitized_driver(tmp_path_factory) -> Path:
-    return _driver(tmp_path_factory.mktemp("asan"),
-                   ["-g", "-fsanitize=address,undefined", "-fno-sanitize-recover=all",
-                    "-fno-omit-frame-pointer"])
+    return c_driver.sanitized(PLANT, DRIVER, tmp_path_factory)
 
 
 @pytest.fixture(scope="module")
 def debug_driver(tmp_path_factory) -> Path:
-    return _driver(tmp_path_factory.mktemp("debug"), ["-g"])
+    return c_driver.debug(PLANT, DRIVER, tmp_path_factory)
 
 
 def _drive(tmp_path: Path, command: list[str], config: PlantConfig, h: float, steps: int,
@@ -339,12 +314,9 @@ def _drive(tmp_path: Path, command: list[str], config: PlantConfig, h: float, st
     (tmp_path / "params.bin").write_bytes(bytes(params))
     (tmp_path / "state.bin").write_bytes(bytes(state))
     rng.standard_normal(steps * draws).tofile(tmp_path / "normals.bin")
-    result = subprocess.run(
+    result = c_driver.run(
         [*command, *(str(tmp_path / n) for n in ("params.bin", "state.bin", "normals.bin")),
-         str(steps), repr(h), str(substeps), str(draws), str(tmp_path / "rows.bin")],
-        capture_output=True, text=True, env={**os.environ, **(env or {})},
-    )
-    assert result.returncode == 0, result.stderr
+         str(steps), repr(h), str(substeps), str(draws), str(tmp_path / "rows.bin")], env)
     rows = np.fromfile(tmp_path / "rows.bin").reshape(steps, -1)
     assert_agree(rows, reference.run(h, steps))
     return result
@@ -362,19 +334,15 @@ def test_core_is_clean_under_address_and_undefined_behaviour_sanitizers(
     sanitized_driver, tmp_path, config, h, steps
 ):
     result = _drive(tmp_path, [str(sanitized_driver)], config, h, steps,
-                    env={"ASAN_OPTIONS": "detect_leaks=1:abort_on_error=0",
-                         "UBSAN_OPTIONS": "print_stacktrace=1"})
-    assert "runtime error" not in result.stderr and "Sanitizer" not in result.stderr
+                    env=c_driver.SANITIZER_ENV)
+    c_driver.assert_sanitizer_clean(result)
 
 
 @pytest.mark.parametrize(("config", "h", "steps"), RUNS)
 def test_core_is_clean_under_valgrind_memcheck(debug_driver, tmp_path, config, h, steps):
-    if shutil.which("valgrind") is None:
-        pytest.skip("valgrind is not installed")
-    result = _drive(tmp_path, ["valgrind", "--tool=memcheck", "--error-exitcode=99",
-                               "--leak-check=full", "--errors-for-leak-kinds=all",
-                               str(debug_driver)], config, h, max(2, steps // 10))
-    assert "ERROR SUMMARY: 0 errors" in result.stderr, result.stderr
+    result = _drive(tmp_path, c_driver.valgrind(str(debug_driver)), config, h,
+                    max(2, steps // 10))
+    c_driver.assert_valgrind_clean(result)
 
 
 # --- the FMU ----------------------------------------------------------------------------

@@ -42,15 +42,14 @@ import ctypes
 import dataclasses
 import functools
 import math
-import os
 import re
-import shutil
 import subprocess
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 from unittest import mock
 
+import c_driver
 import numpy as np
 import pytest
 from truth import MAG_REF
@@ -95,18 +94,7 @@ RELATIVE: dict[str, float] = {}
 @pytest.fixture(scope="module")
 def core() -> ctypes.CDLL:
     """The compiled core with the supervision declared (skips without gcc, fails with it)."""
-    loaded = cs.load()
-    if loaded.library is None:
-        if shutil.which("gcc") is None:
-            pytest.skip(f"no gcc, so no compiled core: {loaded.reason}")
-        pytest.fail(f"gcc is installed but the compiled core is not available: {loaded.reason}")
-    return loaded.library
-
-
-def _gcc() -> str:
-    if shutil.which("gcc") is None:
-        pytest.skip("gcc is not installed")
-    return "gcc"
+    return c_driver.library(cs.load())
 
 
 # --- comparisons ------------------------------------------------------------------------------
@@ -886,7 +874,7 @@ def test_mismatched_record_is_refused(core, monkeypatch):
 
 def test_supervision_compiles_cleanly_and_exports_est_symbols(tmp_path):
     """gcc with ``ccore.build.CFLAGS``: the whole estimator core, every symbol ``est_``."""
-    _gcc()
+    c_driver.gcc()
     library = cbuild.compile_library(ESTIMATOR, tmp_path, "linux64")
     symbols = subprocess.run(["nm", "-D", "--defined-only", str(library)], check=True,
                              capture_output=True, text=True).stdout
@@ -898,29 +886,14 @@ def test_supervision_compiles_cleanly_and_exports_est_symbols(tmp_path):
 # --- sanitizers and valgrind ------------------------------------------------------------------
 
 
-def _driver(directory: Path, flags: list[str]) -> Path:
-    """The C driver linked with the core, or a skip when the toolchain cannot build it."""
-    exe = directory / "supervision_driver"
-    result = subprocess.run(
-        [_gcc(), *cbuild.CFLAGS, *flags, f"-I{ESTIMATOR / 'csrc'}", "-o", str(exe),
-         str(DRIVER), *map(str, cbuild.sources(ESTIMATOR)), "-lm"],
-        capture_output=True, text=True,
-    )
-    if result.returncode != 0:
-        pytest.skip(f"cannot build the driver with {' '.join(flags)}: {result.stderr[-300:]}")
-    return exe
-
-
 @pytest.fixture(scope="module")
 def sanitized_driver(tmp_path_factory) -> Path:
-    return _driver(tmp_path_factory.mktemp("asan"),
-                   ["-g", "-fsanitize=address,undefined", "-fno-sanitize-recover=all",
-                    "-fno-omit-frame-pointer"])
+    return c_driver.sanitized(ESTIMATOR, DRIVER, tmp_path_factory)
 
 
 @pytest.fixture(scope="module")
 def debug_driver(tmp_path_factory) -> Path:
-    return _driver(tmp_path_factory.mktemp("debug"), ["-g"])
+    return c_driver.debug(ESTIMATOR, DRIVER, tmp_path_factory)
 
 
 def _replay(tmp_path: Path, command: list[str], name: str,
@@ -930,12 +903,9 @@ def _replay(tmp_path: Path, command: list[str], name: str,
     calls, expected = np.array(run.log.calls), np.array(run.log.outputs)
     (tmp_path / "params.bin").write_bytes(bytes(cs.SupervisionParams.of(run.params)))
     calls.tofile(tmp_path / "calls.bin")
-    result = subprocess.run(
-        [*command, *(str(tmp_path / f) for f in ("params.bin", "calls.bin", "out.bin",
-                                                  "states.bin"))],
-        capture_output=True, text=True, env={**os.environ, **(env or {})},
-    )
-    assert result.returncode == 0, result.stderr[-3000:]
+    result = c_driver.run([*command, *(str(tmp_path / f) for f in ("params.bin", "calls.bin",
+                                                                   "out.bin", "states.bin"))],
+                          env)
     assert result.stdout.strip() == f"ok {len(calls)} calls"
     outputs = np.fromfile(tmp_path / "out.bin").reshape(expected.shape)
     np.testing.assert_array_equal(outputs[:, EXACT_COLUMNS], expected[:, EXACT_COLUMNS])
@@ -959,22 +929,14 @@ REPLAYED = ["flight_100hz", "flight_variable_dt", "heading_only"]
 def test_supervision_is_clean_under_address_and_undefined_behaviour_sanitizers(
     core, sanitized_driver, tmp_path, name
 ):
-    result = _replay(tmp_path, [str(sanitized_driver)], name,
-                     env={"ASAN_OPTIONS": "detect_leaks=1:abort_on_error=0",
-                          "UBSAN_OPTIONS": "print_stacktrace=1"})
-    assert "runtime error" not in result.stderr and "Sanitizer" not in result.stderr
+    result = _replay(tmp_path, [str(sanitized_driver)], name, env=c_driver.SANITIZER_ENV)
+    c_driver.assert_sanitizer_clean(result)
 
 
 @pytest.mark.parametrize("name", REPLAYED)
 def test_supervision_is_clean_under_valgrind_memcheck(core, debug_driver, tmp_path, name):
-    if shutil.which("valgrind") is None:
-        pytest.skip("valgrind is not installed")
-    result = _replay(tmp_path, ["valgrind", "--tool=memcheck", "--error-exitcode=99",
-                                "--leak-check=full", "--errors-for-leak-kinds=all",
-                                str(debug_driver)], name)
-    assert "ERROR SUMMARY: 0 errors" in result.stderr, result.stderr
-    assert "definitely lost" not in result.stderr or \
-        "definitely lost: 0 bytes" in result.stderr, result.stderr
+    result = _replay(tmp_path, c_driver.valgrind(str(debug_driver)), name)
+    c_driver.assert_valgrind_clean(result)
 
 
 def test_largest_differences():
