@@ -1,10 +1,11 @@
 """The C cores and their drivers (``tests/c_core``) for the ``test_*_core.py`` modules.
 
 ``library`` gives a loaded core or skips (no gcc) or fails (gcc but no core);
-``sanitized`` and ``debug`` build a driver linked with a package's ``csrc/``
-(``-fsanitize=address,undefined``, or ``-g`` for valgrind memcheck), skipping
-when the toolchain cannot; ``run`` runs one, ``valgrind`` prefixes memcheck,
-and ``assert_sanitizer_clean`` / ``assert_valgrind_clean`` read their reports.
+``driver_fixtures`` gives a module's fixtures that build a driver linked with
+a package's ``csrc/`` (``-fsanitize=address,undefined``, or ``-g`` for
+valgrind memcheck), skipping when the toolchain cannot; ``run`` runs one,
+``valgrind`` prefixes memcheck, and ``assert_sanitizer_clean`` /
+``assert_valgrind_clean`` read their reports.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ import shutil
 import subprocess
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -61,14 +63,21 @@ def build(package: Path, driver: Path, directory: Path, flags: Sequence[str]) ->
     return exe
 
 
-def sanitized(package: Path, driver: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """``driver`` built with ``SANITIZE``."""
-    return build(package, driver, tmp_path_factory.mktemp("asan"), SANITIZE)
+def driver_fixtures(package: Path, driver: Path) -> tuple[Any, Any]:
+    """The module fixtures ``sanitized_driver`` (``SANITIZE``) and ``debug_driver`` (``-g``).
 
+    A test module takes them as ``sanitized_driver, debug_driver = driver_fixtures(...)``.
+    """
 
-def debug(package: Path, driver: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """``driver`` built with ``-g``, for valgrind."""
-    return build(package, driver, tmp_path_factory.mktemp("debug"), ["-g"])
+    @pytest.fixture(scope="module", name="sanitized_driver")
+    def sanitized_driver(tmp_path_factory: pytest.TempPathFactory) -> Path:
+        return build(package, driver, tmp_path_factory.mktemp("asan"), SANITIZE)
+
+    @pytest.fixture(scope="module", name="debug_driver")
+    def debug_driver(tmp_path_factory: pytest.TempPathFactory) -> Path:
+        return build(package, driver, tmp_path_factory.mktemp("debug"), ["-g"])
+
+    return sanitized_driver, debug_driver
 
 
 def valgrind(*command: str) -> list[str]:

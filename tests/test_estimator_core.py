@@ -801,14 +801,7 @@ def test_win64_dll_compiles_cleanly(tmp_path):
 # --- sanitizers and valgrind ----------------------------------------------------------------
 
 
-@pytest.fixture(scope="module")
-def sanitized_driver(tmp_path_factory) -> Path:
-    return c_driver.sanitized(ESTIMATOR, DRIVER, tmp_path_factory)
-
-
-@pytest.fixture(scope="module")
-def debug_driver(tmp_path_factory) -> Path:
-    return c_driver.debug(ESTIMATOR, DRIVER, tmp_path_factory)
+sanitized_driver, debug_driver = c_driver.driver_fixtures(ESTIMATOR, DRIVER)
 
 
 @pytest.mark.parametrize(("cycles", "members", "seed"), [(400, 20, 1), (150, 2, 2), (60, 101, 3)])

@@ -640,14 +640,7 @@ def test_the_ensemble_is_the_numpy_one(core):
 # --- sanitizers and valgrind ----------------------------------------------------------------
 
 
-@pytest.fixture(scope="module")
-def sanitized_driver(tmp_path_factory) -> Path:
-    return c_driver.sanitized(ESTIMATOR, DRIVER, tmp_path_factory)
-
-
-@pytest.fixture(scope="module")
-def debug_driver(tmp_path_factory) -> Path:
-    return c_driver.debug(ESTIMATOR, DRIVER, tmp_path_factory)
+sanitized_driver, debug_driver = c_driver.driver_fixtures(ESTIMATOR, DRIVER)
 
 
 @pytest.mark.parametrize(("steps", "members", "seed"), [(3000, 40, 1), (1000, 2, 2)])

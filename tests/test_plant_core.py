@@ -287,14 +287,7 @@ def test_install_without_a_compiler_still_succeeds(tmp_path):
 # --- sanitizers and valgrind ------------------------------------------------------------
 
 
-@pytest.fixture(scope="module")
-def sanitized_driver(tmp_path_factory) -> Path:
-    return c_driver.sanitized(PLANT, DRIVER, tmp_path_factory)
-
-
-@pytest.fixture(scope="module")
-def debug_driver(tmp_path_factory) -> Path:
-    return c_driver.debug(PLANT, DRIVER, tmp_path_factory)
+sanitized_driver, debug_driver = c_driver.driver_fixtures(PLANT, DRIVER)
 
 
 def _drive(tmp_path: Path, command: list[str], config: PlantConfig, h: float, steps: int,

@@ -886,14 +886,7 @@ def test_supervision_compiles_cleanly_and_exports_est_symbols(tmp_path):
 # --- sanitizers and valgrind ------------------------------------------------------------------
 
 
-@pytest.fixture(scope="module")
-def sanitized_driver(tmp_path_factory) -> Path:
-    return c_driver.sanitized(ESTIMATOR, DRIVER, tmp_path_factory)
-
-
-@pytest.fixture(scope="module")
-def debug_driver(tmp_path_factory) -> Path:
-    return c_driver.debug(ESTIMATOR, DRIVER, tmp_path_factory)
+sanitized_driver, debug_driver = c_driver.driver_fixtures(ESTIMATOR, DRIVER)
 
 
 def _replay(tmp_path: Path, command: list[str], name: str,
