@@ -208,8 +208,9 @@ def _parameters() -> list[Variable]:
           "a sensor is used again with its noise inflated to the gate", "s", **_NON_NEGATIVE),
         p("mag_heading_only", 57, "Boolean", False,
           "The magnetometer corrects the heading only, never roll and pitch"),
-        p("acc_lowpass_time", 58, "Real", 1.0, "Time constant of the accelerometer low-pass "
-          "filter in the gyro-propagated frame (0: raw samples)", "s", **_NON_NEGATIVE),
+        p("acc_lowpass_time", 58, "Real", 3.0, "Longest time constant of the accelerometer "
+          "low-pass filter in the gyro-propagated frame, shorter while the gyro bias is "
+          "uncertain (0: raw samples)", "s", **_NON_NEGATIVE),
         p("acc_correlation_time", 59, "Real", 0.25, "Correlation time of the vehicle's "
           "acceleration, which sets how much its variance adds to the accelerometer noise", "s",
           **_NON_NEGATIVE),

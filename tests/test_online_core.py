@@ -426,7 +426,10 @@ def test_triad_and_reference_from_data_are_the_numpy_ones(core):
 #: name -> (parameters, samples, status bits each filter's run must show).
 FAULT_SCENARIOS = {
     "faults_100hz": (
-        EstimatorParams(mag_new_field_time=3.0, mag_reject_time_max=2.0, acc_adapt_time=0.0),
+        # acc_lowpass_time 1 s: with no adaptive noise, a 3 s memory makes the filter so
+        # overconfident that after the glitch's re-alignment P amplifies round-off to 1.3e-9.
+        EstimatorParams(mag_new_field_time=3.0, mag_reject_time_max=2.0, acc_adapt_time=0.0,
+                        acc_lowpass_time=1.0),
         lambda: faulty(1),
         Status.REST | Status.MAG_DISTURBED | Status.MAG_REJECTED | Status.MAG_NEW_FIELD
         | Status.MAG_GATED | Status.ACC_GATED | Status.GATE_TIMEOUT | Status.REINITIALIZED

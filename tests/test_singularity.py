@@ -14,9 +14,12 @@ attitude error angle (single Euler angles are ill-defined there). Cases:
 Bounds (measured figures in brackets, all filters, truth seed 3, the CDEnKF
 over ensemble seeds 0-3): attitude error below 1 deg inside the singular region
 (|theta_hat| > 85 deg) [0.05-0.42 deg]; from 2 s after leaving it to the end,
-below 0.5 deg [0.04-0.22 deg], with an RMS below 3x that of the 2 s before the
-manoeuvre [ratio 0.4-2.4]. (The RMS, not the worst sample: those 2 s end the
-initial transient, whose worst sample varies 0.07-0.38 deg with the seed.) The
+below 0.5 deg [0.04-0.25 deg], with an RMS below 4x that of the 2 s before the
+manoeuvre [ratio 0.3-3.5, the largest in ``hold90_spin``; 0.4-2.4 with a 1 s
+accelerometer memory instead of the default 3 s, whose filtered samples carry
+less information each and so pull a tilt error back more slowly]. (The RMS,
+not the worst sample: those 2 s end the initial transient, whose worst sample
+varies 0.07-0.38 deg with the seed.) The
 body-rotation uncertainty ``B P_aa B'`` stays below 1 deg one-sigma. The Euler-angle
 variances of phi and psi alone are meaningless there and grow (to 90 rad^2 for
 the CDEKF in ``hold90_spin``, kept finite by ``model.COS_THETA_MIN``); the test
@@ -159,7 +162,7 @@ def test_attitude_error_bounded_inside_and_recovered_after(run):
     near, before, after = regions(truth, result)
     assert error[near].max() < 1.0
     assert error[after].max() < 0.5
-    assert rms(error[after]) < 3.0 * rms(error[before])
+    assert rms(error[after]) < 4.0 * rms(error[before])
     assert error[truth.time >= 2.0].max() < 1.0
 
 

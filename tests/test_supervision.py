@@ -110,12 +110,18 @@ def test_chi_square_lock_out_is_broken_by_the_timeout():
     the timeout the magnetometer stays gated 80 % of 3-5 s [measured; 95 % before
     the accelerometer's noise took the filtered force's correlation time, which
     lets its samples in sooner and so pulls the tilt part of the way back].
+
+    The accelerometer's low-pass memory is held at 1 s, where these bounds were
+    measured: the tilt's recovery speed is the accelerometer's, not the gate's.
+    With the default 3 s (a filtered sample then carries less information) the
+    error after 10 s is 2.0 deg with the timeout and 3.0 without it, gated 100 %
+    of 3-5 s.
     """
     truth = generate(3, duration=DURATION)
     params = EstimatorParams(
         init_from_data=False, attitude0=tuple(truth.euler[0] + np.radians([5.0, -4.0, 3.0])),
         bias0=tuple(truth.bias[0]), std_att0=np.radians(0.1), std_bias0=1e-4,
-        mag_field_error=0.0, mag_correlation_time=0.0,
+        mag_field_error=0.0, mag_correlation_time=0.0, acc_lowpass_time=1.0,
     )
     recovering = run_batch(params, truth.time, truth.gyro, truth.acc, truth.mag)
     locked = run_batch(params.replace(gate_timeout=1e9), truth.time, truth.gyro, truth.acc,
