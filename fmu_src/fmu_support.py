@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import functools
 import hashlib
+import operator
 import traceback
 import uuid
 from pathlib import Path
@@ -92,6 +93,8 @@ class DocumentedSlave(Fmi2Slave):
         self._last_reference = -1
         # value reference -> attribute name, per type: the fast path of get_*/set_*.
         self._names: dict[type, dict[int, str]] = {Real: {}, Integer: {}, Boolean: {}}
+        # (type, value references) -> a getter of all their values as one tuple.
+        self._getters: dict[tuple[type, tuple[int, ...]], Any] = {}
 
     def add(self, kind: str, name: str, description: str, unit: str | None = None) -> None:
         """Register attribute ``name`` as a variable.
@@ -156,22 +159,33 @@ class DocumentedSlave(Fmi2Slave):
             raise TypeError(f"Variable with valueReference={error.args[0]} is not of type "
                             f"{kind.__name__}!") from None
 
+    def _values(self, kind: type, vrs: list[int]) -> tuple[Any, ...]:
+        """The values of ``vrs``, read by one ``attrgetter`` cached per reference list."""
+        key = (kind, tuple(vrs))
+        getter = self._getters.get(key)
+        if getter is None:
+            names = self._lookup(kind, vrs)
+            read = operator.attrgetter(*names)
+            getter = read if len(names) > 1 else (lambda slave: (read(slave),))
+            self._getters[key] = getter
+        return getter(self)
+
     def get_real(self, vrs: list[int]) -> list[float]:
-        return [float(getattr(self, name)) for name in self._lookup(Real, vrs)]
+        return [float(value) for value in self._values(Real, vrs)]
 
     def set_real(self, vrs: list[int], values: list[float]) -> None:
         for name, value in zip(self._lookup(Real, vrs), values, strict=True):
             setattr(self, name, value)
 
     def get_integer(self, vrs: list[int]) -> list[int]:
-        return [int(getattr(self, name)) for name in self._lookup(Integer, vrs)]
+        return [int(value) for value in self._values(Integer, vrs)]
 
     def set_integer(self, vrs: list[int], values: list[int]) -> None:
         for name, value in zip(self._lookup(Integer, vrs), values, strict=True):
             setattr(self, name, value)
 
     def get_boolean(self, vrs: list[int]) -> list[bool]:
-        return [bool(getattr(self, name)) for name in self._lookup(Boolean, vrs)]
+        return [bool(value) for value in self._values(Boolean, vrs)]
 
     def set_boolean(self, vrs: list[int], values: list[bool]) -> None:
         for name, value in zip(self._lookup(Boolean, vrs), values, strict=True):
