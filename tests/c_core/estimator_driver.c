@@ -26,26 +26,12 @@
 #include <string.h>
 
 #include "filters.h"
+#include "random.h"
 
 typedef struct {
     uint64_t state;
     long calls;
 } Driver;
-
-static double uniform(Driver *d)
-{
-    uint64_t z = (d->state += 0x9E3779B97F4A7C15ULL);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
-    z ^= z >> 31;
-    return ((double)(z >> 11) + 0.5) * (1.0 / 9007199254740992.0);
-}
-
-static double normal(Driver *d)
-{
-    double u = uniform(d), v = uniform(d);
-    return sqrt(-2.0 * log(u)) * cos(2.0 * 3.141592653589793 * v);
-}
 
 static void fail(const char *what, long cycle, int status)
 {
@@ -75,19 +61,19 @@ static void finite(const double *v, int count, const char *what, long cycle)
 /* A random state: theta anywhere, near +-90 deg, or phi and psi next to +-pi. */
 static void random_state(Driver *d, double x[6])
 {
-    double pi = 3.141592653589793, pick = uniform(d);
+    double pi = 3.141592653589793, pick = uniform_next(&d->state);
     int k;
-    x[0] = pi * (2.0 * uniform(d) - 1.0);
-    x[1] = 1.5 * (2.0 * uniform(d) - 1.0);
-    x[2] = pi * (2.0 * uniform(d) - 1.0);
+    x[0] = pi * (2.0 * uniform_next(&d->state) - 1.0);
+    x[1] = 1.5 * (2.0 * uniform_next(&d->state) - 1.0);
+    x[2] = pi * (2.0 * uniform_next(&d->state) - 1.0);
     if (pick < 0.25) {
-        x[1] = (uniform(d) < 0.5 ? -1.0 : 1.0) * (pi / 2.0 - 1e-3 * uniform(d));
+        x[1] = (uniform_next(&d->state) < 0.5 ? -1.0 : 1.0) * (pi / 2.0 - 1e-3 * uniform_next(&d->state));
     } else if (pick < 0.5) {
-        x[0] = (uniform(d) < 0.5 ? -1.0 : 1.0) * (pi - 1e-9 * uniform(d));
-        x[2] = (uniform(d) < 0.5 ? -1.0 : 1.0) * (pi - 1e-9 * uniform(d));
+        x[0] = (uniform_next(&d->state) < 0.5 ? -1.0 : 1.0) * (pi - 1e-9 * uniform_next(&d->state));
+        x[2] = (uniform_next(&d->state) < 0.5 ? -1.0 : 1.0) * (pi - 1e-9 * uniform_next(&d->state));
     }
     for (k = 3; k < 6; k++) {
-        x[k] = 0.02 * normal(d);
+        x[k] = 0.02 * normal_next(&d->state);
     }
 }
 
@@ -99,7 +85,7 @@ static void random_covariance(Driver *d, double P[36])
     for (i = 0; i < 6; i++) {
         for (j = 0; j < 6; j++) {
             double scale = i < 3 ? 0.05 : 0.01;
-            L[6 * i + j] = j < i ? 0.3 * scale * normal(d) : (j == i ? scale : 0.0);
+            L[6 * i + j] = j < i ? 0.3 * scale * normal_next(&d->state) : (j == i ? scale : 0.0);
         }
     }
     est_la_mul_bt(6, 6, 6, L, L, P);
@@ -109,7 +95,7 @@ static void random_covariance(Driver *d, double P[36])
 static void random_measurement(Driver *d, int kind, const double x[6], EstMeasurement *m)
 {
     double Dm[9], n[3] = {0.0, 0.40613846605344767, -0.91381154862025721};
-    double variance = 1e-4 * (1.0 + uniform(d)), east_norm, vertical;
+    double variance = 1e-4 * (1.0 + uniform_next(&d->state)), east_norm, vertical;
     int i;
     memset(m, 0, sizeof *m);
     m->kind = kind;
@@ -123,13 +109,13 @@ static void random_measurement(Driver *d, int kind, const double x[6], EstMeasur
     switch (kind) {
     case EST_GRAVITY:
         for (i = 0; i < 3; i++) {
-            m->y[i] = Dm[3 * i + 2] + 0.01 * normal(d);
+            m->y[i] = Dm[3 * i + 2] + 0.01 * normal_next(&d->state);
         }
         break;
     case EST_FIELD_DIRECTION:
         est_la_mul_vec(3, 3, Dm, n, m->y);
         for (i = 0; i < 3; i++) {
-            m->y[i] += 0.01 * normal(d);
+            m->y[i] += 0.01 * normal_next(&d->state);
         }
         break;
     case EST_HEADING: /* level = D n without its vertical part, east = n x e3 */
@@ -154,7 +140,7 @@ static void random_measurement(Driver *d, int kind, const double x[6], EstMeasur
         break;
     default:
         for (i = 0; i < 3; i++) {
-            m->y[i] = x[3 + i] + 0.001 * normal(d);
+            m->y[i] = x[3 + i] + 0.001 * normal_next(&d->state);
         }
         break;
     }
@@ -175,7 +161,7 @@ static void ensemble_predict(Driver *d, const EstModel *model, double max_subste
         fail("malloc", cycle, 0);
     }
     for (i = 0; i < size; i++) {
-        normals[i] = normal(d);
+        normals[i] = normal_next(&d->state);
     }
     /* one normal short: refused, nothing read */
     expect(d, est_enkf_predict(model, max_substep, n, X, u, dt, rotation, 1e-8, normals,
@@ -260,8 +246,8 @@ int main(int argc, char **argv)
     finite(&ekf.P[0][0], 36, "P after 1e3 s", 0);
 
     for (cycle = 1; cycle <= cycles; cycle++) {
-        double dt = steps[(int)(uniform(&d) * 7.0)];
-        int rotated = uniform(&d) < 0.3;
+        double dt = steps[(int)(uniform_next(&d.state) * 7.0)];
+        int rotated = uniform_next(&d.state) < 0.3;
         max_substep = dt >= 1e3 ? 5.0 : 0.01;
         if (cycle % 25 == 1) { /* restart both filters somewhere new */
             random_state(&d, x0);
@@ -271,15 +257,15 @@ int main(int argc, char **argv)
             est_gaussian_reset(&ukf, x0, P0);
             expect(&d, est_la_cholesky(6, P0, L), EST_OK, "cholesky", cycle);
             for (i = 0; i < 6 * members; i++) {
-                Z[i] = normal(&d);
+                Z[i] = normal_next(&d.state);
             }
             expect(&d, est_enkf_reset(members, X, x0, L, Z), EST_OK, "est_enkf_reset", cycle);
         }
         for (i = 0; i < 3; i++) {
-            u[i] = 0.5 * normal(&d);
-            rotation[i] = 0.01 * normal(&d);
+            u[i] = 0.5 * normal_next(&d.state);
+            rotation[i] = 0.01 * normal_next(&d.state);
         }
-        expect(&d, est_ekf_predict(&model, max_substep, &ekf, u, uniform(&d) < 0.1 ? 0.0 : dt,
+        expect(&d, est_ekf_predict(&model, max_substep, &ekf, u, uniform_next(&d.state) < 0.1 ? 0.0 : dt,
                                    rotated ? rotation : NULL, 1e-8), EST_OK, "est_ekf_predict",
                cycle);
         expect(&d, est_ukf_predict(&model, max_substep, &weights, &ukf, u, dt,
@@ -291,7 +277,7 @@ int main(int argc, char **argv)
             random_measurement(&d, kind, truth, &m);
             expect(&d, est_ekf_innovation(&ekf, &m, &inn), EST_OK, "est_ekf_innovation", cycle);
             if (cycle % 3 == 0) {
-                est_innovation_inflated(&inn, 1.0 + 10.0 * uniform(&d), &wide);
+                est_innovation_inflated(&inn, 1.0 + 10.0 * uniform_next(&d.state), &wide);
                 inn = wide;
             }
             status = est_innovation_gain(&inn, K, &nis);

@@ -28,6 +28,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "random.h"
 #include "online.h"
 
 #define PI 3.141592653589793
@@ -36,21 +37,6 @@ typedef struct {
     uint64_t state;
     long steps, refused, failed, resets;
 } Driver;
-
-static double uniform(Driver *d)
-{
-    uint64_t z = (d->state += 0x9E3779B97F4A7C15ULL);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
-    z ^= z >> 31;
-    return ((double)(z >> 11) + 0.5) * (1.0 / 9007199254740992.0);
-}
-
-static double normal(Driver *d)
-{
-    double u = uniform(d), v = uniform(d);
-    return sqrt(-2.0 * log(u)) * cos(2.0 * PI * v);
-}
 
 static void fail(const char *what, int filter, long step, int status)
 {
@@ -111,14 +97,14 @@ static void default_params(EstEstimatorParams *p, int filter, int members, uint6
 /* Sometimes replace a sample by a bad one; huge is the magnitude of a huge finite entry. */
 static void spoil(Driver *d, double v[3], bool *valid, double huge)
 {
-    double pick = uniform(d);
-    int k = (int)(3.0 * uniform(d)) % 3;
+    double pick = uniform_next(&d->state);
+    int k = (int)(3.0 * uniform_next(&d->state)) % 3;
     if (pick < 0.01) {
         v[k] = NAN;
     } else if (pick < 0.02) {
-        v[k] = uniform(d) < 0.5 ? INFINITY : -INFINITY;
+        v[k] = uniform_next(&d->state) < 0.5 ? INFINITY : -INFINITY;
     } else if (pick < 0.03) {
-        v[k] = uniform(d) < 0.5 ? huge : -huge;
+        v[k] = uniform_next(&d->state) < 0.5 ? huge : -huge;
     } else if (pick < 0.035) {
         v[k] = 1e300;
     } else if (pick < 0.04) {
@@ -199,20 +185,20 @@ static void run(Driver *d, int filter, int members, long steps, int config)
         Dm[k] = k % 4 == 0 ? 1.0 : 0.0;
     }
     for (k = 0; k < 3; k++) {
-        bias[k] = 0.02 * normal(d);
+        bias[k] = 0.02 * normal_next(&d->state);
     }
     for (step = 0; step < steps; step++) {
-        double gyro[3], acc[3], mag[3], v[3], R[9], dt = pow(10.0, 4.0 * uniform(d) - 4.0);
+        double gyro[3], acc[3], mag[3], v[3], R[9], dt = pow(10.0, 4.0 * uniform_next(&d->state) - 4.0);
         bool acc_valid = true, mag_valid = true, rest = step % 600 < 200;
         for (k = 0; k < 3; k++) {
-            omega[k] = rest ? 0.0 : 0.98 * omega[k] + 0.1 * normal(d);
+            omega[k] = rest ? 0.0 : 0.98 * omega[k] + 0.1 * normal_next(&d->state);
         }
         est_la_mul_vec(3, 3, Dm, e3, acc);
         est_la_mul_vec(3, 3, Dm, m_g, mag);
         for (k = 0; k < 3; k++) {
-            gyro[k] = omega[k] + bias[k] + 1e-4 / sqrt(dt) * normal(d);
-            acc[k] = 9.81 * acc[k] + 0.05 * normal(d);
-            mag[k] += 0.5 * normal(d) + (step % 900 > 700 ? 20.0 : 0.0);
+            gyro[k] = omega[k] + bias[k] + 1e-4 / sqrt(dt) * normal_next(&d->state);
+            acc[k] = 9.81 * acc[k] + 0.05 * normal_next(&d->state);
+            mag[k] += 0.5 * normal_next(&d->state) + (step % 900 > 700 ? 20.0 : 0.0);
         }
         spoil(d, gyro, NULL, 1e10);
         spoil(d, acc, &acc_valid, 1e30);
