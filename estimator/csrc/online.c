@@ -75,6 +75,13 @@ int est_estimator_covariance(const EstEstimator *estimator, double P[36])
     return EST_OK;
 }
 
+/* self.filter.mean and self.filter.covariance together (EST_OK or the first failure). */
+static int estimate(const EstEstimator *e, double x[6], double P[36])
+{
+    int code = est_estimator_mean(e, x);
+    return code == EST_OK ? est_estimator_covariance(e, P) : code;
+}
+
 /* self.filter.reset(x0, P0); CDEnKF.reset restarts its generator and draws N x 6 normals. */
 static int filter_reset(EstEstimator *e, const double x0[6], const double P0[36])
 {
@@ -205,10 +212,7 @@ static int set_output(EstEstimator *e, double nis, int status)
     EstEstimatorState *s = &e->state;
     double x[6], P[36];
     int i, j, code;
-    code = est_estimator_mean(e, x);
-    if (code == EST_OK) {
-        code = est_estimator_covariance(e, P);
-    }
+    code = estimate(e, x, P);
     if (code != EST_OK) {
         return code;
     }
@@ -261,10 +265,7 @@ static int realign(EstEstimator *e, const double acc[3], const double mag[3], in
     double x[6], P[36], P0[36], attitude[3], x0[6];
     int i, j, code;
     *bits = 0;
-    code = est_estimator_mean(e, x);
-    if (code == EST_OK) {
-        code = est_estimator_covariance(e, P);
-    }
+    code = estimate(e, x, P);
     if (code != EST_OK) {
         return code;
     }
@@ -344,10 +345,7 @@ static int update(EstEstimator *e, const double u[3], const double *acc, const d
     *bits = 0;
     if (acc != NULL) {
         bool have;
-        code = est_estimator_covariance(e, P);
-        if (code == EST_OK) {
-            code = est_estimator_mean(e, x);
-        }
+        code = estimate(e, x, P);
         if (code != EST_OK) {
             return code;
         }
