@@ -83,7 +83,7 @@ class MeasurementRecord(ctypes.Structure):
     """``EstMeasurement``: any kind of ``estimator.measurements``, tagged by ``kind``."""
 
     _fields_ = [("kind", c_int), ("dim", c_int), ("y", _V3), ("R", _M33), ("n", _V3),
-                ("level", _V3), ("east", _V3)]
+                ("level", _V3), ("east", _V3), ("lag", _M33), ("lag_offset", _V3)]
 
 
 class Gaussian(ctypes.Structure):
@@ -227,6 +227,9 @@ def measurement_record(measurement: Measurement) -> MeasurementRecord:
     elif isinstance(measurement, Heading):
         record.level[:] = np.asarray(measurement.level, dtype=float).tolist()
         record.east[:] = np.asarray(measurement.east, dtype=float).tolist()
+    elif isinstance(measurement, Gravity):
+        _set_matrix(record.lag, measurement.lag)
+        record.lag_offset[:] = np.asarray(measurement.lag_offset, dtype=float).tolist()
     return record
 
 

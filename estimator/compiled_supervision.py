@@ -73,7 +73,8 @@ class SupervisionParams(ctypes.Structure):
     _fields_ = [("g", c_double), ("gate_timeout", c_double), ("acc_noise_std", c_double),
                 ("acc_gate", c_double), ("acc_norm_tolerance", c_double),
                 ("acc_adapt_time", c_double), ("acc_lowpass_time", c_double),
-                ("acc_correlation_time", c_double), ("mag_ref", _V3),
+                ("acc_correlation_time", c_double), ("acc_motion_std", c_double),
+                ("mag_ref", _V3),
                 ("mag_noise_std", c_double), ("mag_gate", c_double),
                 ("mag_norm_tolerance", c_double), ("mag_dip_tolerance", c_double),
                 ("mag_heading_only", c_bool), ("mag_field_error", c_double),
@@ -106,7 +107,8 @@ class DecisionRecord(ctypes.Structure):
 class AccelerometerRecord(ctypes.Structure):
     """``EstAccelerometerState``: ``accelerometer.AccelerometerState``."""
 
-    _fields_ = [("started", c_bool), ("frame", _M33), ("stages", _M23), ("frame_mean", _V3),
+    _fields_ = [("started", c_bool), ("frame", _M33), ("stages", _M23),
+                ("lag", _M33 * 2), ("lag_offset", _M23), ("frame_mean", _V3),
                 ("norm_mean", c_double), ("variance", c_double), ("norm_variance", c_double),
                 ("gate", GateRecord)]
 
@@ -182,7 +184,7 @@ SIGNATURES: dict[str, tuple[list[Any], Any]] = {
                                      _DOUBLES], c_int),
     "est_accelerometer_gate": ([_PARAMS, _ACC, c_double, c_double], DecisionRecord),
     "est_accelerometer_restart": ([_ACC], None),
-    "est_accelerometer_advance": ([_ACC, _DOUBLES], None),
+    "est_accelerometer_advance": ([_ACC, _DOUBLES, _DOUBLES, c_double], None),
     "est_field_reference_of": ([_DOUBLES, _REF], None),
     "est_magnetometer_init": ([_MAG, _PARAMS], None),
     "est_magnetometer_restart": ([_MAG], None),
@@ -244,7 +246,8 @@ def measurement_from_record(record: compiled.MeasurementRecord) -> Measurement:
     if cls is FieldDirection:
         return FieldDirection(y=y, R=R, n=np.array(record.n[:]))
     if cls is Gravity:
-        return Gravity(y=y, R=R)
+        return Gravity(y=y, R=R, lag=np.ctypeslib.as_array(record.lag).copy(),
+                       lag_offset=np.array(record.lag_offset[:]))
     return ZeroRate(y=y, R=R)
 
 
@@ -418,11 +421,12 @@ class CompiledAccelerometerSupervisor(_Compiled):
         """Forget the filtered history, keep ``norm_mean`` and the gate."""
         self._lib.est_accelerometer_restart(ctypes.byref(self._record))
 
-    def advance(self, rotation: np.ndarray) -> None:
-        """Carry the gyro-propagated frame along the body rotation (3 x 3) of the step."""
+    def advance(self, rotation: np.ndarray, bias: np.ndarray, dt: float) -> None:
+        """Carry the frame and the lag along the step's body rotation (3 x 3), aged by ``dt``."""
         rotation = np.ascontiguousarray(np.asarray(rotation, dtype=float).reshape(3, 3))
         self._lib.est_accelerometer_advance(ctypes.byref(self._record),
-                                            compiled.pointer(rotation))
+                                            compiled.pointer(rotation),
+                                            compiled.pointer(_vector(bias)), float(dt))
 
 
 class CompiledMagnetometerSupervisor(_Compiled):

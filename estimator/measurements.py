@@ -7,7 +7,8 @@ filter needs nothing else (``AttitudeFilter.innovation`` / ``correct``); the
 supervision modules build the measurements and choose their ``R``.
 
 - ``Gravity``: the direction of the specific force, ``h(x) = D(alpha) e3``
-  (``PROBLEM.md`` (4), (7), with ``dv/dt = 0``);
+  (``PROBLEM.md`` (4), (7), with ``dv/dt = 0``), plus the lag of a sample
+  low-passed in the gyro-propagated frame;
 - ``FieldDirection``: the direction of the magnetic field, ``h(x) = D(alpha) n``
   (``PROBLEM.md`` (5), (7));
 - ``Heading``: a scalar magnetometer pseudo-measurement that sees only the
@@ -17,7 +18,7 @@ supervision modules build the measurements and choose their ``R``.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -26,19 +27,50 @@ from .model import E3, B, D, direction_and_jacobian
 
 @dataclass(frozen=True)
 class Gravity:
-    """Specific-force direction (body axes, unit length) with covariance ``R`` (3 x 3)."""
+    r"""Specific-force direction (body axes, about unit length) with covariance ``R`` (3 x 3).
+
+    A sample low-passed in the gyro-propagated frame
+    (``supervision/accelerometer.py``) is an average of past samples carried
+    to the present by the gyro with the bias estimates of their time. A bias
+    error turns that frame at its own rate, so the average lags by the
+    bias's integral over the samples' ages:
+
+    .. math::  h(x) = u + u \times (L \beta - d), \qquad u = D(\alpha) e_3
+
+    ``lag`` ``L`` (s, 3 x 3): the low-pass's weighted integral, over the
+    samples' ages, of the rotations from then to now (``t I`` for a body at
+    rest); ``lag_offset`` ``d`` (rad): the same integral of the bias estimates
+    the frame used. Both zero for a raw sample: ``h = D(alpha) e3``.
+    """
 
     y: np.ndarray
     R: np.ndarray
+    lag: np.ndarray = field(default_factory=lambda: np.zeros((3, 3)))
+    lag_offset: np.ndarray = field(default_factory=lambda: np.zeros(3))
     name = "acc"
 
+    def lag_angle(self, beta: np.ndarray) -> np.ndarray:
+        """``c = L beta - d`` (rad, body axes) for biases ``beta`` (rad/s), shape ``(..., 3)``.
+
+        Elementwise products summed in order, as the C twin sums them (a
+        matrix product would round differently near theta = +-90 deg).
+        """
+        return (self.lag * np.asarray(beta, dtype=float)[..., None, :]).sum(axis=-1) \
+            - self.lag_offset
+
     def h(self, x: np.ndarray) -> np.ndarray:
-        """``D(alpha) e3`` of one state or a stack, shape ``(..., 3)``."""
-        return D(np.asarray(x, dtype=float)[..., :3])[..., :, 2]
+        """``h(x)`` of one state or a stack, shape ``(..., 3)``."""
+        x = np.asarray(x, dtype=float)
+        u = D(x[..., :3])[..., :, 2]
+        return u + np.cross(u, self.lag_angle(x[..., 3:6]))
 
     def h_and_H(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``h`` and ``dh/dx = [[D e3]x B(alpha), 0]`` (``model.direction_and_jacobian``)."""
-        return direction_and_jacobian(x, E3)
+        """``h`` and ``dh/dx = [(I - [c]x) [u]x B(alpha), [u]x L]`` (columns by cross products)."""
+        u, H = direction_and_jacobian(x, E3)
+        c = self.lag_angle(np.asarray(x, dtype=float)[3:6])
+        H[:, :3] -= np.cross(c, H[:, :3], axis=0)
+        H[:, 3:] = np.cross(u, self.lag, axis=0)
+        return u + np.cross(u, c), H
 
 
 @dataclass(frozen=True)

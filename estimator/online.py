@@ -67,7 +67,7 @@ UNKNOWN_ROTATION_VARIANCE = math.pi**2 / 3.0
 #: Fraction of ``gyro_range`` from which a gyro component counts as saturated.
 SATURATION = 0.99
 #: Version of the ``get_state`` layout.
-STATE_VERSION = 3
+STATE_VERSION = 4
 
 
 @dataclass(frozen=True)
@@ -392,7 +392,7 @@ class Estimator:
         if saturated:  # the gyro-propagated frame took an unknown rotation
             self.accelerometer.restart()
         else:
-            self.accelerometer.advance(body_rotation)
+            self.accelerometer.advance(body_rotation, self.filter.mean[3:], dt)
         s.previous_gyro, s.previous_dt, s.held_rate = u.copy(), dt, u.copy()
         s.have_previous = True
 

@@ -57,8 +57,8 @@ class EstimatorParams:
     attitude0 : rad, initial (phi, theta, psi); bias0 : rad/s; std_att0 : rad;
     std_bias0 : rad/s; max_substep : s; ensemble_size, seed : CDEnKF;
     ukf_alpha, ukf_beta, ukf_kappa : unscented transform scaling.
-    acc_gate, acc_norm_tolerance, acc_adapt_time, acc_lowpass_time,
-    acc_correlation_time : accelerometer supervision (``supervision/accelerometer.py``).
+    acc_gate, acc_norm_tolerance, acc_adapt_time, acc_lowpass_time, acc_correlation_time,
+    acc_motion_std : accelerometer supervision (``supervision/accelerometer.py``).
     mag_gate, mag_norm_tolerance, mag_dip_tolerance, mag_heading_only,
     mag_field_error, mag_correlation_time, mag_reject_time_max, mag_new_field_time,
     mag_new_field_rate : magnetometer supervision (``supervision/magnetometer.py``).
@@ -98,6 +98,7 @@ class EstimatorParams:
     mag_heading_only: bool = _start("mag_heading_only")
     acc_lowpass_time: float = _start("acc_lowpass_time")
     acc_correlation_time: float = _start("acc_correlation_time")
+    acc_motion_std: float = _start("acc_motion_std")
     mag_field_error: float = _start("mag_field_error")
     mag_correlation_time: float = _start("mag_correlation_time")
     gyro_scale_error: float = _start("gyro_scale_error")

@@ -241,6 +241,10 @@ def _parameters() -> list[Variable]:
         p("gyro_range", 71, "Real", 2000.0 * _DEG, "Gyro full scale: a sample with a "
           "component beyond 99 % of it is taken as saturated (0: no test)", "rad/s",
           **_NON_NEGATIVE),
+        p("acc_motion_std", 72, "Real", 0.0, "Prior one-sample sigma of the vehicle's "
+          "acceleration, which the accelerometer low-pass averages out; with acc_noise_std it "
+          "sets how far the low-pass is shortened while the gyro bias is uncertain (0: the "
+          "sensor noise alone)", "m/s2", **_NON_NEGATIVE),
     ]
 
 

@@ -159,7 +159,8 @@ def measurements_at(x: np.ndarray, rng: np.random.Generator) -> list:
     heading = Heading.from_direction(direction, up, MODEL.n, 4e-4)
     assert heading is not None
     return [
-        Gravity(y=up, R=random_noise(rng, 0.01)),
+        Gravity(y=up, R=random_noise(rng, 0.01), lag=rng.uniform(0.0, 3.0) * rotations.so3_exp(
+            rng.uniform(-1.0, 1.0, 3)), lag_offset=0.01 * rng.standard_normal(3)),
         FieldDirection(y=direction, R=random_noise(rng, 0.02), n=MODEL.n),
         heading,
         ZeroRate(y=x[3:] + 1e-3 * rng.standard_normal(3), R=random_noise(rng, 1e-3)),

@@ -5,6 +5,7 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.spatial.transform import Rotation
 
+from estimator.measurements import Gravity
 from estimator.model import (
     D1,
     D2,
@@ -85,6 +86,19 @@ def test_F_and_H_match_numerical_jacobians(alpha):
     u = np.array([0.4, -0.2, 0.9])
     np.testing.assert_allclose(F(x, u), numerical_jacobian(lambda z: f(z, u), x), atol=1e-6)
     np.testing.assert_allclose(H(x, N_REF), numerical_jacobian(lambda z: h(z, N_REF), x), atol=1e-8)
+
+
+@pytest.mark.parametrize("alpha", ATTITUDES[10:20])
+def test_lagged_gravity_jacobian_matches_the_numerical_one(alpha):
+    """``Gravity.h_and_H`` with a frame lag: the bias columns are ``[u]x L``, not zero."""
+    rng = np.random.default_rng(7)
+    gravity = Gravity(y=np.zeros(3), R=np.eye(3), lag=2.0 * rng.standard_normal((3, 3)),
+                      lag_offset=0.02 * rng.standard_normal(3))
+    x = np.concatenate([alpha, [0.01, -0.02, 0.03]])
+    y, H_analytic = gravity.h_and_H(x)
+    np.testing.assert_allclose(y, gravity.h(x[None])[0], atol=1e-15)
+    np.testing.assert_allclose(H_analytic, numerical_jacobian(gravity.h, x), atol=1e-8)
+    assert np.abs(H_analytic[:, 3:]).max() > 0.1
 
 
 def test_G_and_noise_matrices_follow_the_problem_statement():

@@ -183,7 +183,13 @@ def test_rotation_uncertainty_stays_small_and_no_sensor_lock_out(run):
 
 @pytest.mark.parametrize("case", ["up", "down", "hold89"])
 def test_ukf_agrees_with_ekf_near_the_singularity(truths, case):
-    """Both are first-order exact in rotations, so with small errors they agree there too."""
+    """Both are first-order exact in rotations, so with small errors they agree there too.
+
+    Within 0.1 deg: the gravity measurement's frame lag (``Gravity.lag``) is
+    bilinear in attitude and bias, where the sigma points and the EKF's
+    linearisation differ at second order (hold89: 0.057 deg at most; below the
+    former bound of 0.05 deg before the lag was modelled).
+    """
     truth = truths[case]
     results = {}
     for name in ("ekf", "ukf"):
@@ -191,4 +197,4 @@ def test_ukf_agrees_with_ekf_near_the_singularity(truths, case):
                                   truth.acc, truth.mag)
     late = truth.time >= 2.0
     apart = np.degrees(attitude_error_angle(results["ukf"].x, results["ekf"].x))[late]
-    assert apart.max() < 0.05
+    assert apart.max() < 0.1

@@ -7,6 +7,7 @@ fails without the mechanism.
 """
 
 import json
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -16,6 +17,7 @@ from estimator import FILTERS, Estimator, EstimatorParams, ParameterError, Statu
 from estimator.metrics import attitude_error_angle, euler_error
 from estimator.model import D
 from estimator.rotations import so3_exp
+from estimator.supervision.accelerometer import AccelerometerSupervisor
 
 START, LENGTH, DURATION = 4.0, 3.0, 12.0
 
@@ -64,6 +66,31 @@ def test_sustained_acceleration_is_kept_out_of_the_tilt(filter_name):
     assert max_error_deg(result, truth) < 1.5
     assert inside_3_sigma(result, truth) > 0.99
     assert max_error_deg(plain, truth) > 10.0
+
+
+def test_lag_of_the_filtered_force_is_predicted():
+    """A body turning at 0.5 rad/s about z, the frame turned with a bias error: ``h`` has the lag.
+
+    Over 10 s at 100 Hz with a 3 s memory the filtered direction lags the true
+    one by about 0.05 (unit vector); ``Gravity.h`` at the true state (true
+    attitude, true bias) predicts the filtered sample to within a tenth of that.
+    """
+    params = EstimatorParams(acc_lowpass_time=3.0)
+    supervisor = AccelerometerSupervisor(params)
+    bias, estimated_bias = np.array([0.01, -0.02, 0.0]), np.zeros(3)
+    rate, dt = np.array([0.0, 0.0, 0.5]), 0.01
+    estimate = SimpleNamespace(mean=np.zeros(6), covariance=1e-10 * np.eye(6))
+    attitude = np.zeros(3)
+    for _ in range(1000):
+        measurement, _ = supervisor.measurement(D(attitude)[:, 2] * params.g, dt, estimate)
+        supervisor.advance(so3_exp(-(rate + bias - estimated_bias) * dt), estimated_bias, dt)
+        attitude = attitude + rate * dt
+    attitude = attitude - rate * dt  # the attitude of the last sample
+    truth = D(attitude)[:, 2]
+    lag = np.linalg.norm(measurement.y - truth)
+    predicted = measurement.h(np.concatenate([attitude, bias])[None])[0]
+    assert lag > 0.03
+    assert np.linalg.norm(measurement.y - predicted) < 0.1 * lag
 
 
 @pytest.mark.parametrize("filter_name", FILTERS)

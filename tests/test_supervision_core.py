@@ -146,7 +146,7 @@ def agree_measurement(label: str, c: Any, n: Any) -> None:
     assert type(c) is type(n), f"{label}: C {type(c).__name__} vs numpy {type(n).__name__}"
     if n is None:
         return
-    for name in ("y", "R", "n", "level", "east"):
+    for name in ("y", "R", "n", "level", "east", "lag", "lag_offset"):
         if hasattr(n, name):
             agree(f"{label}.{name}", getattr(c, name), getattr(n, name))
 
@@ -177,8 +177,8 @@ CALL_OP, CALL_DT, CALL_NIS, CALL_FLAG0 = 0, 1, 2, 3
 CALL_FIELD_NORM, CALL_REJECTED, CALL_V1, CALL_V2, CALL_RATE, CALL_ROTATION = 7, 8, 9, 12, 15, 18
 CALL_X, CALL_P, CALL_SIZE = 27, 33, 69
 OUT_RESULT, OUT_STATUS, OUT_KIND, OUT_DIM, OUT_Y, OUT_R = 0, 1, 2, 3, 4, 7
-OUT_N, OUT_LEVEL, OUT_EAST, OUT_INFLATION, OUT_NIS, OUT_CODE, OUTPUT_SIZE = (
-    16, 19, 22, 25, 26, 27, 28)
+OUT_N, OUT_LEVEL, OUT_EAST, OUT_INFLATION, OUT_NIS, OUT_CODE = 16, 19, 22, 25, 26, 27
+OUT_LAG, OUT_LAG_OFFSET, OUTPUT_SIZE = 28, 37, 40
 #: Output columns compared exactly (the rest as numbers within TOL).
 EXACT_COLUMNS = [OUT_RESULT, OUT_STATUS, OUT_KIND, OUT_DIM, OUT_CODE]
 
@@ -219,9 +219,11 @@ class CallLog:
             out[OUT_DIM] = len(R)
             out[OUT_Y:OUT_Y + len(R)] = measurement.y
             out[OUT_R:OUT_R + 9].reshape(3, 3)[: len(R), : len(R)] = R
-            for name, offset in (("n", OUT_N), ("level", OUT_LEVEL), ("east", OUT_EAST)):
+            for name, offset in (("n", OUT_N), ("level", OUT_LEVEL), ("east", OUT_EAST),
+                                 ("lag", OUT_LAG), ("lag_offset", OUT_LAG_OFFSET)):
                 if hasattr(measurement, name):
-                    out[offset:offset + 3] = getattr(measurement, name)
+                    value = np.ravel(getattr(measurement, name))
+                    out[offset:offset + len(value)] = value
         self.outputs.append(out)
 
 
@@ -292,10 +294,10 @@ class AccelerometerTee(Tee):
         self.log.result()
         self._check()
 
-    def advance(self, rotation):
-        self.log.call(OP_ACC_ADVANCE, rotation=rotation)
-        self.numpy.advance(rotation)
-        self.twin.advance(rotation)
+    def advance(self, rotation, bias, dt):
+        self.log.call(OP_ACC_ADVANCE, rotation=rotation, v1=bias, dt=dt)
+        self.numpy.advance(rotation, bias, dt)
+        self.twin.advance(rotation, bias, dt)
         self.log.result()
         self._check()
 
@@ -498,7 +500,7 @@ SCENARIOS: dict[str, tuple[EstimatorParams, int, Callable[[], np.ndarray], Statu
         | Status.GYRO_SATURATED, True),
     "flight_variable_dt": (
         EstimatorParams(mag_new_field_time=3.0, mag_reject_time_max=2.0, acc_adapt_time=0.0),
-        2,
+        3,
         lambda: log_uniform_steps(2, 400),
         Status.REST | Status.MAG_DISTURBED | Status.SAMPLE_ZERO | Status.INPUT_NOT_FINITE
         | Status.REINITIALIZED | Status.ACC_GATED | Status.GATE_TIMEOUT, True),
@@ -625,7 +627,7 @@ def _calls(supervisors: tuple, inputs: dict[str, Any]) -> dict[str, Any]:
         mag_sup.restart()
     elif i["action"] == 2:
         mag_sup.set_reference(i["reference"])
-    acc_sup.advance(i["rotation"])
+    acc_sup.advance(i["rotation"], i["estimate"].mean[3:], i["dt"])
     return out
 
 

@@ -423,20 +423,40 @@ int est_measurement_check(const EstMeasurement *m)
     }
 }
 
+/* Gravity.lag_angle: c = L beta - d (rad, body axes) for the bias of x. */
+static void gravity_lag(const EstMeasurement *m, const double x[6], double c[3])
+{
+    int i;
+    for (i = 0; i < 3; i++) {
+        c[i] = m->lag[i][0] * x[3] + m->lag[i][1] * x[4] + m->lag[i][2] * x[5]
+               - m->lag_offset[i];
+    }
+}
+
+/* u + u x c */
+static void lagged(const double u[3], const double c[3], double y[3])
+{
+    y[0] = u[0] + (u[1] * c[2] - u[2] * c[1]);
+    y[1] = u[1] + (u[2] * c[0] - u[0] * c[2]);
+    y[2] = u[2] + (u[0] * c[1] - u[1] * c[0]);
+}
+
 /* Gravity.h, FieldDirection.h, Heading.h, ZeroRate.h (the stacked formulas) */
 int est_measurement_h(const EstMeasurement *m, const double x[6], double y[3])
 {
-    double d[9], ground[3];
+    double d[9], ground[3], u[3], c[3];
     int i;
     if (est_measurement_check(m) != EST_OK) {
         return EST_BAD_ARGUMENT;
     }
     switch (m->kind) {
-    case EST_GRAVITY: /* D(alpha)[..., :, 2] */
+    case EST_GRAVITY: /* u = D(alpha)[..., :, 2]; u + cross(u, beta @ L.T - d) */
         est_D(x, d);
-        y[0] = d[2];
-        y[1] = d[5];
-        y[2] = d[8];
+        u[0] = d[2];
+        u[1] = d[5];
+        u[2] = d[8];
+        gravity_lag(m, x, c);
+        lagged(u, c, y);
         break;
     case EST_FIELD_DIRECTION: /* D(alpha) @ n */
         est_D(x, d);
@@ -482,15 +502,28 @@ int est_measurement_h_and_H(const EstMeasurement *m, const double x[6], double y
                             double H[18])
 {
     double e3[3] = {0.0, 0.0, 1.0}; /* model.E3 */
-    double d[9], Bm[9], east_body[3], c[3], row[3];
+    double d[9], Bm[9], east_body[3], c[3], row[3], u[3], h[3];
     const double *level = m->level;
     int i, j;
     if (est_measurement_check(m) != EST_OK) {
         return EST_BAD_ARGUMENT;
     }
     switch (m->kind) {
-    case EST_GRAVITY:
-        direction_and_jacobian(x, e3, y, H);
+    case EST_GRAVITY: /* column j: H[:, j] -= c x H[:, j]; H[:, 3 + j] = u x L[:, j] */
+        direction_and_jacobian(x, e3, u, H);
+        gravity_lag(m, x, c);
+        for (j = 0; j < 3; j++) {
+            h[0] = H[j];
+            h[1] = H[6 + j];
+            h[2] = H[12 + j];
+            H[j] = h[0] - (c[1] * h[2] - c[2] * h[1]);
+            H[6 + j] = h[1] - (c[2] * h[0] - c[0] * h[2]);
+            H[12 + j] = h[2] - (c[0] * h[1] - c[1] * h[0]);
+            H[3 + j] = u[1] * m->lag[2][j] - u[2] * m->lag[1][j];
+            H[9 + j] = u[2] * m->lag[0][j] - u[0] * m->lag[2][j];
+            H[15 + j] = u[0] * m->lag[1][j] - u[1] * m->lag[0][j];
+        }
+        lagged(u, c, y);
         break;
     case EST_FIELD_DIRECTION:
         direction_and_jacobian(x, m->n, y, H);

@@ -25,7 +25,7 @@ typedef struct {
 } EstModel;
 
 /* Measurement kinds of estimator/measurements.py (EstMeasurement.kind). */
-#define EST_GRAVITY 0         /* Gravity: h = D(alpha) e3 */
+#define EST_GRAVITY 0         /* Gravity: h = u + u x (L beta - d), u = D(alpha) e3 */
 #define EST_FIELD_DIRECTION 1 /* FieldDirection: h = D(alpha) n */
 #define EST_HEADING 2         /* Heading: h = e' D(alpha)' level (scalar) */
 #define EST_ZERO_RATE 3       /* ZeroRate: h = beta */
@@ -42,6 +42,8 @@ typedef struct {
     double n[3];       /* FieldDirection.n: reference direction, ground ENU, unit */
     double level[3];   /* Heading.level: levelled field direction, body axes, unit */
     double east[3];    /* Heading.east: n x e3 normalised, ground ENU */
+    double lag[3][3];  /* Gravity.lag L (s): the low-pass's age integral of rotations */
+    double lag_offset[3]; /* Gravity.lag_offset d (rad): that of the bias estimates */
 } EstMeasurement;
 
 /* ---- estimator/rotations.py ---- */

@@ -508,7 +508,7 @@ static int predict(EstEstimator *e, const double u[3], double dt, bool correct_p
     if (saturated) { /* the gyro-propagated frame took an unknown rotation */
         est_accelerometer_restart(&e->accelerometer);
     } else {
-        est_accelerometer_advance(&e->accelerometer, body);
+        est_accelerometer_advance(&e->accelerometer, body, &x[3], dt);
     }
     memcpy(s->previous_gyro, u, sizeof s->previous_gyro);
     s->previous_dt = dt;

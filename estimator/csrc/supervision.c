@@ -302,7 +302,7 @@ void est_accelerometer_init(EstAccelerometerState *state, const EstSupervisionPa
 /* AccelerometerSupervisor._memory, with P the estimate's covariance. */
 static double acc_memory(const EstSupervisionParams *p, double tau, double dt, const double P[36])
 {
-    double largest = P[21], bias_std; /* max(P[3, 3], P[4, 4], P[5, 5]) */
+    double largest = P[21], bias_std, sigma; /* max(P[3, 3], P[4, 4], P[5, 5]) */
     if (P[28] > largest) {
         largest = P[28];
     }
@@ -313,14 +313,15 @@ static double acc_memory(const EstSupervisionParams *p, double tau, double dt, c
     if (bias_std <= 0.0) {
         return tau;
     }
-    return py_min(tau, pow(p->acc_noise_std / p->g * sqrt(dt) / bias_std, 2.0 / 3.0));
+    sigma = sqrt(pow(p->acc_noise_std, 2.0) + pow(p->acc_motion_std, 2.0));
+    return py_min(tau, pow(sigma / p->g * sqrt(dt) / bias_std, 2.0 / 3.0));
 }
 
 /* AccelerometerSupervisor._filtered: the low-passed force into force[3] (body axes). */
 static void acc_filtered(EstAccelerometerState *s, const double acc[3], double dt, double memory,
                          double force[3])
 {
-    double in_frame[3];
+    double zeros[9] = {0.0}, in_frame[3];
     const double *out;
     mat_t_vec((const double(*)[3])s->frame, acc, in_frame);
     if (!s->started) {
@@ -332,6 +333,8 @@ static void acc_filtered(EstAccelerometerState *s, const double acc[3], double d
         memcpy(force, acc, sizeof in_frame);
         return;
     }
+    est_lowpass_step(9, &s->lag[0][0][0], zeros, memory, dt);
+    est_lowpass_step(3, &s->lag_offset[0][0], zeros, memory, dt);
     out = est_lowpass_step(3, (double *)s->stages, in_frame, memory, dt);
     mat_vec((const double(*)[3])s->frame, out, force);
 }
@@ -393,6 +396,10 @@ bool est_accelerometer_measurement(const EstSupervisionParams *params,
         y[i] = force[i] / p->g;
     }
     set_measurement(out, EST_GRAVITY, 3, y, variance / pow(p->g, 2.0));
+    if (memory > 0.0) { /* Gravity.lag and lag_offset: the second stage's */
+        memcpy(out->lag, state->lag[1], sizeof out->lag);
+        memcpy(out->lag_offset, state->lag_offset[1], sizeof out->lag_offset);
+    }
     return true;
 }
 
@@ -458,10 +465,11 @@ void est_accelerometer_restart(EstAccelerometerState *state)
 }
 
 /* AccelerometerSupervisor.advance */
-void est_accelerometer_advance(EstAccelerometerState *state, const double rotation[9])
+void est_accelerometer_advance(EstAccelerometerState *state, const double rotation[9],
+                               const double bias[3], double dt)
 {
-    double frame[9], product[9];
-    int i, j;
+    double frame[9], product[9], offset[3];
+    int i, j, k;
     for (i = 0; i < 3; i++) {
         for (j = 0; j < 3; j++) {
             frame[3 * i + j] = state->frame[i][j];
@@ -469,6 +477,18 @@ void est_accelerometer_advance(EstAccelerometerState *state, const double rotati
     }
     est_la_mul(3, 3, 3, rotation, frame, product);
     rows3(product, state->frame);
+    for (k = 0; k < 2; k++) { /* lag = rotation @ lag + dt I; lag_offset @ rotation.T + dt bias */
+        est_la_mul(3, 3, 3, rotation, &state->lag[k][0][0], product);
+        for (i = 0; i < 3; i++) {
+            for (j = 0; j < 3; j++) {
+                state->lag[k][i][j] = product[3 * i + j] + (i == j ? dt : 0.0);
+            }
+        }
+        est_la_mul_vec(3, 3, rotation, state->lag_offset[k], offset);
+        for (i = 0; i < 3; i++) {
+            state->lag_offset[k][i] = offset[i] + dt * bias[i];
+        }
+    }
 }
 
 /* ---- magnetometer.py ------------------------------------------------------------- */

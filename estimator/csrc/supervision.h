@@ -74,6 +74,7 @@ typedef struct {
     double acc_adapt_time;       /* s, averaging time of the acceleration variance (0: off) */
     double acc_lowpass_time;     /* s, low-pass in the gyro-propagated frame (0: off) */
     double acc_correlation_time; /* s, correlation time of the vehicle's acceleration */
+    double acc_motion_std;       /* m/s^2, prior one-sample sigma of that acceleration */
     double mag_ref[3];           /* uT, ENU, the field m_g (initial reference) */
     double mag_noise_std;        /* uT, magnetometer one-sample sigma */
     double mag_gate;             /* 1, chi-square threshold on the magnetometer NIS (0: off) */
@@ -110,6 +111,8 @@ typedef struct {
     bool started;
     double frame[3][3];    /* gyro-propagated frame: its own axes to current body axes */
     double stages[2][3];   /* low-pass stages of the specific force, frame axes (m/s^2) */
+    double lag[2][3][3];   /* per stage: age integral of the rotations to now (s, body axes) */
+    double lag_offset[2][3]; /* per stage: that of the bias estimates used (rad, body axes) */
     double frame_mean[3];  /* slow mean of the filtered specific force, frame axes (m/s^2) */
     double norm_mean;      /* slow mean of its norm (m/s^2), started at g */
     double variance;       /* acceleration variance per axis (m/s^2)^2 */
@@ -231,8 +234,10 @@ EstDecision est_accelerometer_gate(const EstSupervisionParams *params,
 /* AccelerometerSupervisor.restart: a fresh state keeping norm_mean and gate. */
 void est_accelerometer_restart(EstAccelerometerState *state);
 
-/* AccelerometerSupervisor.advance: frame <- rotation frame (rotation 3 x 3 row-major). */
-void est_accelerometer_advance(EstAccelerometerState *state, const double rotation[9]);
+/* AccelerometerSupervisor.advance: frame <- rotation frame (rotation 3 x 3 row-major), and the
+ * lag stages with it, aged by dt (s) at the bias estimate bias (rad/s). */
+void est_accelerometer_advance(EstAccelerometerState *state, const double rotation[9],
+                               const double bias[3], double dt);
 
 /* ---- magnetometer.py: FieldReference, MagnetometerSupervisor ---- */
 

@@ -12,7 +12,16 @@ keep that out, each switched by its parameter:
    the current body axes. Gravity is constant in that frame; the acceleration
    of a body that moves about a place averages out (its integral is a velocity
    change). The filter's memory is shortened while the gyro bias is uncertain
-   (``_memory``), so that the frame's drift over it stays below the noise.
+   (``_memory``), so that the frame's drift over it stays below what the
+   low-pass averages: the sensor's noise and a prior on the vehicle's
+   acceleration (``acc_motion_std``). What drift remains is part of the
+   measurement: the frame turns at the bias error, so the filtered direction
+   lags by the bias's integral over the samples' ages (``Gravity.lag``,
+   tracked through the same low-pass in ``_filtered`` and carried along in
+   ``advance``). The filter sees the bias in that lag instead of reading it
+   as tilt: on the truth generator at 100 Hz a memory sized with
+   ``acc_motion_std`` but without the lag left a standing 0.5 deg error
+   (0.04-0.09 deg with it, ``docs/accuracy.md``).
 2. **Acceleration-aware noise** (``acc_adapt_time``, ``acc_correlation_time``).
    Two witnesses of the acceleration that neither the filter's own corrections
    nor its tilt error can move: the fluctuation of the filtered specific force
@@ -85,6 +94,11 @@ class AccelerometerState:
     """Gyro-propagated frame: maps its own axes to current body axes."""
     stages: np.ndarray = array_field(2, 3)
     """Low-pass stages of the specific force in ``frame`` axes (m/s^2)."""
+    lag: np.ndarray = array_field(2, 3, 3)
+    """Per low-pass stage: the weighted integral, over the samples' ages, of the
+    rotations from their time to now (s, body axes; ``Gravity.lag``)."""
+    lag_offset: np.ndarray = array_field(2, 3)
+    """The same integral of the bias estimates the frame turned with (rad, body axes)."""
     frame_mean: np.ndarray = array_field(3)
     """Slow mean of the filtered specific force, ``frame`` axes (m/s^2)."""
     norm_mean: float = 0.0
@@ -121,17 +135,21 @@ class AccelerometerSupervisor:
         first = not self.state.started
         memory = self._memory(p.acc_lowpass_time, dt, estimate.covariance)
         force = self._filtered(acc, dt, memory)
+        lag, lag_offset = (self.state.lag[1].copy(), self.state.lag_offset[1].copy()) \
+            if memory > 0 else (np.zeros((3, 3)), np.zeros(3))
         variance = p.acc_noise_std**2
         if p.acc_adapt_time > 0:
             correlation_time = lowpassed_correlation_time(p.acc_correlation_time, memory)
             variance += self._acceleration_variance(force, dt, estimate, first) * \
                 white_equivalent(correlation_time, dt)
-        return Gravity(y=force / p.g, R=(variance / p.g**2) * np.eye(3)), Status(0)
+        return Gravity(y=force / p.g, R=(variance / p.g**2) * np.eye(3), lag=lag,
+                       lag_offset=lag_offset), Status(0)
 
     def _filtered(self, acc: np.ndarray, dt: float, memory: float) -> np.ndarray:
         """The specific force low-passed over ``memory`` (s) in the gyro-propagated frame.
 
-        Returned in body axes; ``memory`` 0 returns ``acc`` itself.
+        Returned in body axes; ``memory`` 0 returns ``acc`` itself. The lag
+        stages go through the same low-pass, the new sample with age zero.
         """
         s = self.state
         in_frame = s.frame.T @ acc
@@ -140,6 +158,8 @@ class AccelerometerSupervisor:
             s.started = True
         if memory <= 0:
             return acc
+        lowpass_step(s.lag, np.zeros((3, 3)), memory, dt)
+        lowpass_step(s.lag_offset, np.zeros(3), memory, dt)
         return s.frame @ lowpass_step(s.stages, in_frame, memory, dt)
 
     def _memory(self, tau: float, dt: float, P: np.ndarray) -> float:
@@ -147,15 +167,28 @@ class AccelerometerSupervisor:
 
         The frame drifts at the bias error, so over a memory ``T`` the filtered
         direction lags by about ``sigma_b T`` (``sigma_b``: the largest bias
-        one-sigma, rad/s), while the accelerometer's white noise averages down to
-        ``(sigma_w / g) sqrt(dt / T)``. The memory is the longest ``T`` for which
-        the lag stays below that noise: ``T = ((sigma_w / g) sqrt(dt) / sigma_b)^(2/3)``.
+        one-sigma, rad/s), while what the low-pass averages, one-sample noise of
+        sigma ``sigma``, comes down to ``(sigma / g) sqrt(dt / T)``. The memory is
+        the longest ``T`` for which the lag stays below that:
+        ``T = ((sigma / g) sqrt(dt) / sigma_b)^(2/3)``.
+
+        ``sigma^2`` is the sensor's ``acc_noise_std^2`` plus ``acc_motion_std^2``,
+        a prior on the vehicle's acceleration, which the low-pass is there to
+        average out: with the sensor's noise alone (a datasheet's 0.05 m/s^2) the
+        memory stays a fraction of a second for as long as the bias is uncertain,
+        whatever the vehicle does. The prior defaults to 0 because a longer
+        memory pulls a tilt error back more slowly (after a re-alignment, from a
+        large initial error); 0.5 m/s^2 suits BROAD's hand-held motions
+        (``docs/accuracy.md``). It is a fixed figure, not the witnesses'
+        acceleration: a memory that grows with the acceleration it sees lets the
+        frame's lag into the bias (plant hover in wind, NEES(6) 387 to 581).
         """
         p = self.params
         bias_std = math.sqrt(max(P[3, 3], P[4, 4], P[5, 5]))
         if bias_std <= 0:
             return tau
-        return min(tau, (p.acc_noise_std / p.g * math.sqrt(dt) / bias_std) ** (2.0 / 3.0))
+        sigma = math.sqrt(p.acc_noise_std**2 + p.acc_motion_std**2)
+        return min(tau, (sigma / p.g * math.sqrt(dt) / bias_std) ** (2.0 / 3.0))
 
     def _acceleration_variance(self, force: np.ndarray, dt: float, estimate: AttitudeFilter,
                                first: bool) -> float:
@@ -210,7 +243,14 @@ class AccelerometerSupervisor:
         """Forget the filtered history (after a re-alignment: it described a wrong attitude)."""
         self.state = AccelerometerState(norm_mean=self.state.norm_mean, gate=self.state.gate)
 
-    def advance(self, rotation: np.ndarray) -> None:
-        """Carry the gyro-propagated frame along the body rotation of the step (``D -> E D``)."""
-        self.state.frame = rotation @ self.state.frame
+    def advance(self, rotation: np.ndarray, bias: np.ndarray, dt: float) -> None:
+        """Carry the frame and the lag along the step's body rotation ``E`` (``D -> E D``).
+
+        ``bias`` (rad/s) is the estimate the frame turned with over the step of
+        ``dt`` (s): every sample's age grows by ``dt``.
+        """
+        s = self.state
+        s.frame = rotation @ s.frame
+        s.lag = rotation @ s.lag + dt * np.eye(3)
+        s.lag_offset = s.lag_offset @ rotation.T + dt * np.asarray(bias, dtype=float)
 

@@ -191,6 +191,7 @@ static void ae_fill(const AeInstance *c, EstEstimatorParams *p) {
     s->acc_adapt_time = V(ACC_ADAPT_TIME);
     s->acc_lowpass_time = V(ACC_LOWPASS_TIME);
     s->acc_correlation_time = V(ACC_CORRELATION_TIME);
+    s->acc_motion_std = V(ACC_MOTION_STD);
     s->mag_ref[0] = V(MAG_REF_X);
     s->mag_ref[1] = V(MAG_REF_Y);
     s->mag_ref[2] = V(MAG_REF_Z);

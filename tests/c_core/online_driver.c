@@ -74,6 +74,7 @@ static void default_params(EstEstimatorParams *p, int filter, int members, uint6
     s->acc_adapt_time = 1.0;
     s->acc_lowpass_time = config == 1 ? 0.0 : 1.0;
     s->acc_correlation_time = 0.25;
+    s->acc_motion_std = 0.0;
     s->mag_ref[1] = 20.0;
     s->mag_ref[2] = -45.0;
     s->mag_noise_std = 0.5;

@@ -76,7 +76,9 @@ enum {
     OUT_INFLATION = 25,
     OUT_NIS = 26,
     OUT_CODE = 27,
-    OUTPUT_SIZE = 28
+    OUT_LAG = 28,        /* 3 x 3 */
+    OUT_LAG_OFFSET = 37,
+    OUTPUT_SIZE = 40
 };
 
 static void *read_file(const char *path, size_t *size)
@@ -109,8 +111,10 @@ static void put_measurement(double *out, const EstMeasurement *m)
         out[OUT_N + i] = m->n[i];
         out[OUT_LEVEL + i] = m->level[i];
         out[OUT_EAST + i] = m->east[i];
+        out[OUT_LAG_OFFSET + i] = m->lag_offset[i];
         for (j = 0; j < 3; j++) {
             out[OUT_R + 3 * i + j] = m->R[i][j];
+            out[OUT_LAG + 3 * i + j] = m->lag[i][j];
         }
     }
 }
@@ -184,7 +188,7 @@ int main(int argc, char **argv)
             est_accelerometer_restart(&acc);
             break;
         case OP_ACC_ADVANCE:
-            est_accelerometer_advance(&acc, c + CALL_ROTATION);
+            est_accelerometer_advance(&acc, c + CALL_ROTATION, c + CALL_V1, c[CALL_DT]);
             break;
         case OP_MAG_MEASUREMENT:
             o[OUT_RESULT] = est_magnetometer_measurement(params, &mag, c + CALL_V1, c[CALL_DT],
