@@ -22,17 +22,6 @@ static double norm3(const double v[3])
     return sqrt(dot3(v, v));
 }
 
-/* np.cross(a, b) of 3-vectors. */
-static void cross3(const double a[3], const double b[3], double out[3])
-{
-    double c0 = a[1] * b[2] - a[2] * b[1];
-    double c1 = a[2] * b[0] - a[0] * b[2];
-    double c2 = a[0] * b[1] - a[1] * b[0];
-    out[0] = c0;
-    out[1] = c1;
-    out[2] = c2;
-}
-
 /* alignment._triad: the frame [t1, t2, t1 x t2] as the columns of t (3 x 3 row-major). */
 static void triad_frame(const double primary[3], const double secondary[3], double t[9])
 {
@@ -42,12 +31,12 @@ static void triad_frame(const double primary[3], const double secondary[3], doub
     for (i = 0; i < 3; i++) {
         t1[i] = primary[i] / length;
     }
-    cross3(t1, secondary, t2);
+    est_cross(t1, secondary, t2);
     length = norm3(t2);
     for (i = 0; i < 3; i++) {
         t2[i] /= length;
     }
-    cross3(t1, t2, t3);
+    est_cross(t1, t2, t3);
     for (i = 0; i < 3; i++) { /* np.column_stack */
         t[3 * i] = t1[i];
         t[3 * i + 1] = t2[i];

@@ -79,6 +79,17 @@ double est_wrap_angle(double angle)
     return wrapped == -PI ? PI : wrapped;
 }
 
+/* np.cross */
+void est_cross(const double a[3], const double b[3], double out[3])
+{
+    double c0 = a[1] * b[2] - a[2] * b[1];
+    double c1 = a[2] * b[0] - a[0] * b[2];
+    double c2 = a[0] * b[1] - a[1] * b[0];
+    out[0] = c0;
+    out[1] = c1;
+    out[2] = c2;
+}
+
 /* skew */
 void est_skew(const double v[3], double out[9])
 {
@@ -436,9 +447,12 @@ static void gravity_lag(const EstMeasurement *m, const double x[6], double c[3])
 /* u + u x c */
 static void lagged(const double u[3], const double c[3], double y[3])
 {
-    y[0] = u[0] + (u[1] * c[2] - u[2] * c[1]);
-    y[1] = u[1] + (u[2] * c[0] - u[0] * c[2]);
-    y[2] = u[2] + (u[0] * c[1] - u[1] * c[0]);
+    double t[3];
+    int i;
+    est_cross(u, c, t);
+    for (i = 0; i < 3; i++) {
+        y[i] = u[i] + t[i];
+    }
 }
 
 /* Gravity.h, FieldDirection.h, Heading.h, ZeroRate.h (the stacked formulas) */
@@ -502,7 +516,7 @@ int est_measurement_h_and_H(const EstMeasurement *m, const double x[6], double y
                             double H[18])
 {
     double e3[3] = {0.0, 0.0, 1.0}; /* model.E3 */
-    double d[9], Bm[9], east_body[3], c[3], row[3], u[3], h[3];
+    double d[9], Bm[9], east_body[3], c[3], row[3], u[3], h[3], l[3], ch[3], ul[3];
     const double *level = m->level;
     int i, j;
     if (est_measurement_check(m) != EST_OK) {
@@ -513,15 +527,16 @@ int est_measurement_h_and_H(const EstMeasurement *m, const double x[6], double y
         direction_and_jacobian(x, e3, u, H);
         gravity_lag(m, x, c);
         for (j = 0; j < 3; j++) {
-            h[0] = H[j];
-            h[1] = H[6 + j];
-            h[2] = H[12 + j];
-            H[j] = h[0] - (c[1] * h[2] - c[2] * h[1]);
-            H[6 + j] = h[1] - (c[2] * h[0] - c[0] * h[2]);
-            H[12 + j] = h[2] - (c[0] * h[1] - c[1] * h[0]);
-            H[3 + j] = u[1] * m->lag[2][j] - u[2] * m->lag[1][j];
-            H[9 + j] = u[2] * m->lag[0][j] - u[0] * m->lag[2][j];
-            H[15 + j] = u[0] * m->lag[1][j] - u[1] * m->lag[0][j];
+            for (i = 0; i < 3; i++) {
+                h[i] = H[6 * i + j];
+                l[i] = m->lag[i][j];
+            }
+            est_cross(c, h, ch);
+            est_cross(u, l, ul);
+            for (i = 0; i < 3; i++) {
+                H[6 * i + j] = h[i] - ch[i];
+                H[6 * i + 3 + j] = ul[i];
+            }
         }
         lagged(u, c, y);
         break;
@@ -531,9 +546,7 @@ int est_measurement_h_and_H(const EstMeasurement *m, const double x[6], double y
     case EST_HEADING: /* z = level . (D e), dz/dalpha = (level x D e)' B */
         est_D(x, d);
         est_la_mul_vec(3, 3, d, m->east, east_body);
-        c[0] = level[1] * east_body[2] - level[2] * east_body[1];
-        c[1] = level[2] * east_body[0] - level[0] * east_body[2];
-        c[2] = level[0] * east_body[1] - level[1] * east_body[0];
+        est_cross(level, east_body, c);
         est_B(x, Bm);
         est_la_mul(1, 3, 3, c, Bm, row);
         for (j = 0; j < 3; j++) {

@@ -51,6 +51,9 @@ typedef struct {
 /* wrap_angle: the angle (rad) in (-pi, pi], through numpy's mod as the twin. */
 double est_wrap_angle(double angle);
 
+/* np.cross(a, b) of 3-vectors, in numpy's component order; out may alias a or b. */
+void est_cross(const double a[3], const double b[3], double out[3]);
+
 /* skew: [v]x with [v]x a = v x a. */
 void est_skew(const double v[3], double out[9]);
 

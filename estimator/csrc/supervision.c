@@ -329,12 +329,12 @@ static void acc_filtered(EstAccelerometerState *s, const double acc[3], double d
         memcpy(s->stages[1], in_frame, sizeof in_frame);
         s->started = true;
     }
+    est_lowpass_step(9, &s->lag[0][0][0], zeros, memory, dt); /* memory 0: no lag */
+    est_lowpass_step(3, &s->lag_offset[0][0], zeros, memory, dt);
     if (memory <= 0.0) {
         memcpy(force, acc, sizeof in_frame);
         return;
     }
-    est_lowpass_step(9, &s->lag[0][0][0], zeros, memory, dt);
-    est_lowpass_step(3, &s->lag_offset[0][0], zeros, memory, dt);
     out = est_lowpass_step(3, (double *)s->stages, in_frame, memory, dt);
     mat_vec((const double(*)[3])s->frame, out, force);
 }
@@ -396,10 +396,8 @@ bool est_accelerometer_measurement(const EstSupervisionParams *params,
         y[i] = force[i] / p->g;
     }
     set_measurement(out, EST_GRAVITY, 3, y, variance / pow(p->g, 2.0));
-    if (memory > 0.0) { /* Gravity.lag and lag_offset: the second stage's */
-        memcpy(out->lag, state->lag[1], sizeof out->lag);
-        memcpy(out->lag_offset, state->lag_offset[1], sizeof out->lag_offset);
-    }
+    memcpy(out->lag, state->lag[1], sizeof out->lag); /* the second stage's */
+    memcpy(out->lag_offset, state->lag_offset[1], sizeof out->lag_offset);
     return true;
 }
 

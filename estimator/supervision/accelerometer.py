@@ -135,31 +135,31 @@ class AccelerometerSupervisor:
         first = not self.state.started
         memory = self._memory(p.acc_lowpass_time, dt, estimate.covariance)
         force = self._filtered(acc, dt, memory)
-        lag, lag_offset = (self.state.lag[1].copy(), self.state.lag_offset[1].copy()) \
-            if memory > 0 else (np.zeros((3, 3)), np.zeros(3))
         variance = p.acc_noise_std**2
         if p.acc_adapt_time > 0:
             correlation_time = lowpassed_correlation_time(p.acc_correlation_time, memory)
             variance += self._acceleration_variance(force, dt, estimate, first) * \
                 white_equivalent(correlation_time, dt)
-        return Gravity(y=force / p.g, R=(variance / p.g**2) * np.eye(3), lag=lag,
-                       lag_offset=lag_offset), Status(0)
+        return Gravity(y=force / p.g, R=(variance / p.g**2) * np.eye(3),
+                       lag=self.state.lag[1].copy(),
+                       lag_offset=self.state.lag_offset[1].copy()), Status(0)
 
     def _filtered(self, acc: np.ndarray, dt: float, memory: float) -> np.ndarray:
         """The specific force low-passed over ``memory`` (s) in the gyro-propagated frame.
 
         Returned in body axes; ``memory`` 0 returns ``acc`` itself. The lag
-        stages go through the same low-pass, the new sample with age zero.
+        stages go through the same low-pass, the new sample with age zero (with
+        ``memory`` 0 the low-pass keeps only that sample: no lag).
         """
         s = self.state
         in_frame = s.frame.T @ acc
         if not s.started:
             s.stages[:] = in_frame
             s.started = True
-        if memory <= 0:
-            return acc
         lowpass_step(s.lag, np.zeros((3, 3)), memory, dt)
         lowpass_step(s.lag_offset, np.zeros(3), memory, dt)
+        if memory <= 0:
+            return acc
         return s.frame @ lowpass_step(s.stages, in_frame, memory, dt)
 
     def _memory(self, tau: float, dt: float, P: np.ndarray) -> float:
