@@ -779,7 +779,7 @@ def _api() -> list[str]:
 
 
 def test_core_compiles_cleanly_and_exports_only_est_symbols(tmp_path):
-    """gcc -std=c99 -pedantic -Wall -Wextra -Werror -O2 (``ccore.build.CFLAGS``)."""
+    """gcc -std=c99 -pedantic -Wall -Wextra -Werror -O3 (``ccore.build.CFLAGS``)."""
     c_driver.gcc()
     library = cbuild.compile_library(ESTIMATOR, tmp_path, "linux64")
     symbols = subprocess.run(["nm", "-D", "--defined-only", str(library)], check=True,

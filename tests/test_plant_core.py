@@ -225,7 +225,7 @@ def test_plain_records_round_trip():
 
 
 def test_core_compiles_cleanly_and_exports_only_its_api(tmp_path):
-    """gcc -std=c99 -pedantic -Wall -Wextra -Werror -O2 (``ccore.build.CFLAGS``)."""
+    """gcc -std=c99 -pedantic -Wall -Wextra -Werror -O3 (``ccore.build.CFLAGS``)."""
     c_driver.gcc()
     library = cbuild.compile_library(PLANT, tmp_path, "linux64")
     symbols = subprocess.run(["nm", "-D", "--defined-only", str(library)], check=True,

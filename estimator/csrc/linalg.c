@@ -9,18 +9,34 @@
 
 #define CELLS (EST_LA_MAX * EST_LA_MAX)
 
+/*
+ * t (n x m) = sum over r < k of a(i, r) b(r, j), with a(i, r) at a[i * ai + r * ar]
+ * and b(r, j) at b[j * bj + r * br]: the one product loop of est_la_mul, _bt and _at.
+ * A macro so that the sizes the filters use most (6 x 6 covariances, 3 x 3
+ * rotations) expand with constant bounds the compiler unrolls; the sums and their
+ * order are those of the general case, so every size rounds the same.
+ */
+#define PRODUCT(n, k, m, ai, ar, bj, br)                                   \
+    for (i = 0; i < (n); i++) {                                            \
+        for (j = 0; j < (m); j++) {                                        \
+            double s = a[i * (ai)] * b[j * (bj)];                          \
+            for (r = 1; r < (k); r++) {                                    \
+                s += a[i * (ai) + r * (ar)] * b[j * (bj) + r * (br)];      \
+            }                                                              \
+            t[i * (m) + j] = s;                                            \
+        }                                                                  \
+    }
+
 void est_la_mul(int n, int k, int m, const double *a, const double *b, double *out)
 {
     double t[CELLS];
     int i, j, r;
-    for (i = 0; i < n; i++) {
-        for (j = 0; j < m; j++) {
-            double s = a[i * k] * b[j];
-            for (r = 1; r < k; r++) {
-                s += a[i * k + r] * b[r * m + j];
-            }
-            t[i * m + j] = s;
-        }
+    if (n == 6 && k == 6 && m == 6) {
+        PRODUCT(6, 6, 6, 6, 1, 1, 6)
+    } else if (n == 3 && k == 3 && m == 3) {
+        PRODUCT(3, 3, 3, 3, 1, 1, 3)
+    } else {
+        PRODUCT(n, k, m, k, 1, 1, m)
     }
     memcpy(out, t, sizeof(double) * (size_t)(n * m));
 }
@@ -29,14 +45,12 @@ void est_la_mul_bt(int n, int k, int m, const double *a, const double *b, double
 {
     double t[CELLS];
     int i, j, r;
-    for (i = 0; i < n; i++) {
-        for (j = 0; j < m; j++) {
-            double s = a[i * k] * b[j * k];
-            for (r = 1; r < k; r++) {
-                s += a[i * k + r] * b[j * k + r];
-            }
-            t[i * m + j] = s;
-        }
+    if (n == 6 && k == 6 && m == 6) {
+        PRODUCT(6, 6, 6, 6, 1, 6, 1)
+    } else if (n == 3 && k == 3 && m == 3) {
+        PRODUCT(3, 3, 3, 3, 1, 3, 1)
+    } else {
+        PRODUCT(n, k, m, k, 1, k, 1)
     }
     memcpy(out, t, sizeof(double) * (size_t)(n * m));
 }
@@ -45,15 +59,7 @@ void est_la_mul_at(int n, int k, int m, const double *a, const double *b, double
 {
     double t[CELLS];
     int i, j, r;
-    for (i = 0; i < n; i++) {
-        for (j = 0; j < m; j++) {
-            double s = a[i] * b[j];
-            for (r = 1; r < k; r++) {
-                s += a[r * n + i] * b[r * m + j];
-            }
-            t[i * m + j] = s;
-        }
-    }
+    PRODUCT(n, k, m, 1, n, 1, m)
     memcpy(out, t, sizeof(double) * (size_t)(n * m));
 }
 
