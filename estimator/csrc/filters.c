@@ -228,14 +228,18 @@ int est_ekf_innovation(const EstGaussian *state, const EstMeasurement *m, EstInn
 int est_ekf_correct(EstGaussian *state, const EstMeasurement *m,
                     const EstInnovation *innovation)
 {
-    double K3[18], K[18], nis, y_hat[3], H[18], I_KH[36], P[36], R[9], KRK[36];
-    int dim = m->dim, i, j, status;
+    double K3[18], nis;
+    int status = est_innovation_gain(innovation, K3, &nis);
+    return status != EST_OK ? status : est_ekf_correct_with(state, m, innovation, K3);
+}
+
+int est_ekf_correct_with(EstGaussian *state, const EstMeasurement *m,
+                         const EstInnovation *innovation, const double K3[18])
+{
+    double K[18], y_hat[3], H[18], I_KH[36], P[36], R[9], KRK[36];
+    int dim = m->dim, i, j;
     if (est_measurement_check(m) != EST_OK || innovation->dim != dim) {
         return EST_BAD_ARGUMENT;
-    }
-    status = est_innovation_gain(innovation, K3, &nis);
-    if (status != EST_OK) {
-        return status;
     }
     pack(6, dim, K3, K);
     est_measurement_h_and_H(m, state->x, y_hat, H);
@@ -506,15 +510,19 @@ int est_ukf_innovation(const EstUKFWeights *weights, const EstGaussian *state,
 int est_ukf_correct(EstGaussian *state, const EstMeasurement *m,
                     const EstInnovation *innovation)
 {
-    double K3[18], K_euler[18], K[18], nis, Bm[9], T[36], P_xi[36], S[9], KSK[36], xi[6];
+    double K3[18], nis;
+    int status = est_innovation_gain(innovation, K3, &nis);
+    return status != EST_OK ? status : est_ukf_correct_with(state, m, innovation, K3);
+}
+
+int est_ukf_correct_with(EstGaussian *state, const EstMeasurement *m,
+                         const EstInnovation *innovation, const double K3[18])
+{
+    double K_euler[18], K[18], Bm[9], T[36], P_xi[36], S[9], KSK[36], xi[6];
     double v[3], M[9], Dx[9], alpha[3], A_end[9], T_inv[36], P[36];
-    int dim = m->dim, i, j, status;
+    int dim = m->dim, i, j;
     if (est_measurement_check(m) != EST_OK || innovation->dim != dim) {
         return EST_BAD_ARGUMENT;
-    }
-    status = est_innovation_gain(innovation, K3, &nis);
-    if (status != EST_OK) {
-        return status;
     }
     pack(6, dim, K3, K_euler);
     est_B(state->x, Bm);
@@ -794,9 +802,17 @@ int est_enkf_innovation(int n, const double *X, const EstMeasurement *m, EstInno
 int est_enkf_correct(int n, double *X, const EstMeasurement *m,
                      const EstInnovation *innovation)
 {
-    double S[9], R[9], sqrt_S[9], sqrt_R[9], sum[9], PxyT[18], Z[18], W[18], K3[18];
-    double nis, x_mean[6], mean[6], y_hat[3], y[3], dY[3];
-    int dim = m->dim, i, j, k, status;
+    double K3[18], nis;
+    int status = est_innovation_gain(innovation, K3, &nis);
+    return status != EST_OK ? status : est_enkf_correct_with(n, X, m, innovation, K3);
+}
+
+int est_enkf_correct_with(int n, double *X, const EstMeasurement *m,
+                          const EstInnovation *innovation, const double K3[18])
+{
+    double S[9], R[9], sqrt_S[9], sqrt_R[9], sum[9], PxyT[18], Z[18], W[18];
+    double x_mean[6], mean[6], y_hat[3], y[3], dY[3];
+    int dim = m->dim, i, j, k;
     if (bad_size(n) || est_measurement_check(m) != EST_OK || innovation->dim != dim) {
         return EST_BAD_ARGUMENT;
     }
@@ -804,10 +820,6 @@ int est_enkf_correct(int n, double *X, const EstMeasurement *m,
     pack(dim, dim, &innovation->R[0][0], R);
     if (est_la_cholesky(dim, S, sqrt_S) != EST_OK || est_la_cholesky(dim, R, sqrt_R) != EST_OK) {
         return EST_NOT_POSITIVE_DEFINITE;
-    }
-    status = est_innovation_gain(innovation, K3, &nis);
-    if (status != EST_OK) {
-        return status;
     }
     /* K~' = (sqrt(S) + sqrt(R))'^-1 sqrt(S)^-1 Pxy' (dim x 6) */
     for (j = 0; j < dim; j++) {

@@ -202,6 +202,20 @@ int est_enkf_innovation(int n, const double *X, const EstMeasurement *m, EstInno
 int est_enkf_correct(int n, double *X, const EstMeasurement *m,
                      const EstInnovation *innovation);
 
+/*
+ * The three corrections with the gain K (6 x 3, columns >= dim zero) of
+ * `innovation` already solved by est_innovation_gain: what est_*_correct do
+ * after their own solve. The estimator gates on the NIS of the same solve and
+ * passes its gain on (numpy: Innovation caches its solve, and inflated(1) is the
+ * innovation itself).
+ */
+int est_ekf_correct_with(EstGaussian *state, const EstMeasurement *m,
+                         const EstInnovation *innovation, const double K[18]);
+int est_ukf_correct_with(EstGaussian *state, const EstMeasurement *m,
+                         const EstInnovation *innovation, const double K[18]);
+int est_enkf_correct_with(int n, double *X, const EstMeasurement *m,
+                          const EstInnovation *innovation, const double K[18]);
+
 /* CDEnKF._normalize: canonical ranges for the mean, members continuous around it. */
 int est_enkf_normalize(int n, double *X);
 

@@ -164,23 +164,18 @@ static int filter_innovation(EstEstimator *e, const EstMeasurement *m, EstInnova
 }
 
 /* self.filter.correct(measurement, innovation) */
-static int filter_correct(EstEstimator *e, const EstMeasurement *m, const EstInnovation *innovation)
+/* Filter.correct with the gain K of `innovation` (est_innovation_gain). */
+static int filter_correct(EstEstimator *e, const EstMeasurement *m, const EstInnovation *innovation,
+                          const double K[18])
 {
     switch (e->params.filter) {
     case EST_FILTER_EKF:
-        return est_ekf_correct(&e->gaussian, m, innovation);
+        return est_ekf_correct_with(&e->gaussian, m, innovation, K);
     case EST_FILTER_UKF:
-        return est_ukf_correct(&e->gaussian, m, innovation);
+        return est_ukf_correct_with(&e->gaussian, m, innovation, K);
     default:
-        return est_enkf_correct(e->params.ensemble_size, e->X, m, innovation);
+        return est_enkf_correct_with(e->params.ensemble_size, e->X, m, innovation, K);
     }
-}
-
-/* Innovation.nis */
-static int innovation_nis(const EstInnovation *innovation, double *nis)
-{
-    double K[18];
-    return est_innovation_gain(innovation, K, nis);
 }
 
 /* ---- Estimator ---------------------------------------------------------------------- */
@@ -303,10 +298,10 @@ static int apply(EstEstimator *e, const EstMeasurement *m, bool accelerometer, d
     const EstSupervisionParams *sp = &e->params.supervision;
     EstInnovation innovation, inflated;
     EstDecision decision;
-    double nis;
+    double K[18], nis;
     int code = filter_innovation(e, m, &innovation);
     if (code == EST_OK) {
-        code = innovation_nis(&innovation, &nis);
+        code = est_innovation_gain(&innovation, K, &nis);
     }
     if (code != EST_OK) {
         return code;
@@ -320,12 +315,13 @@ static int apply(EstEstimator *e, const EstMeasurement *m, bool accelerometer, d
     if (!decision.use) {
         return EST_OK;
     }
-    est_innovation_inflated(&innovation, decision.inflation, &inflated);
-    code = filter_correct(e, m, &inflated);
-    if (code != EST_OK) {
-        return code;
+    if (decision.inflation == 1.0) { /* inflated(1) is the innovation itself, solve included */
+        *used = nis;
+        return filter_correct(e, m, &innovation, K);
     }
-    return innovation_nis(&inflated, used);
+    est_innovation_inflated(&innovation, decision.inflation, &inflated);
+    code = est_innovation_gain(&inflated, K, used);
+    return code != EST_OK ? code : filter_correct(e, m, &inflated, K);
 }
 
 /*
@@ -405,12 +401,13 @@ static int update(EstEstimator *e, const double u[3], const double *acc, const d
     }
     if (est_rest_measurement(sp, &e->rest, u, gyro_ok ? acc : NULL, dt, x, &m, &sensor_status)) {
         EstInnovation innovation;
+        double K[18];
         code = filter_innovation(e, &m, &innovation);
         if (code == EST_OK) {
-            code = filter_correct(e, &m, &innovation);
+            code = est_innovation_gain(&innovation, K, &used);
         }
         if (code == EST_OK) {
-            code = innovation_nis(&innovation, &used);
+            code = filter_correct(e, &m, &innovation, K);
         }
         if (code != EST_OK) {
             return code;
