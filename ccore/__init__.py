@@ -126,6 +126,17 @@ def declare(library: ctypes.CDLL, records: Mapping[str, type],
         function.argtypes, function.restype = argtypes, restype
 
 
+def undeclared(library: ctypes.CDLL) -> ctypes.CDLL:
+    """The same loaded library as a second handle whose functions have no signatures.
+
+    For a per-step call with prebuilt arguments: ctypes then converts nothing
+    (fmpy's or ``declare``'s argument types cost about 0.1 us per argument),
+    so every argument must already be a ctypes object of the C parameter's
+    type (``c_double``, ``c_bool``, a pointer), and the result is a C ``int``.
+    """
+    return ctypes.CDLL(library._name, handle=library._handle)
+
+
 def to_plain(value: Any) -> Any:
     """A ctypes record as plain data: structs as dicts by field name, arrays as lists."""
     if isinstance(value, ctypes.Structure):

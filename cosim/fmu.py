@@ -30,6 +30,8 @@ from fmpy.fmi2 import (
 )
 from fmpy.logging import addLoggerProxy
 
+from ccore import undeclared
+
 _STATUS = ("OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING")
 _WARNING = 1  # fmi2Warning: a raw call's status above it is a failure
 # The FMU's memory callbacks: fmpy's calloc and free, the C runtime's on every
@@ -89,23 +91,26 @@ class Block:
         if len(types) != 1:
             raise TypeError(f"a block holds variables of one type, got {sorted(types)}")
         (kind,) = types
-        self._vr = (fmi2ValueReference * len(names))(*references)
-        self._values = (_C_TYPES[kind] * len(names))()
-        self.array = np.ctypeslib.as_array(self._values)
+        values = (_C_TYPES[kind] * len(names))()
+        self.array = np.ctypeslib.as_array(values)
+        self._args = (slave.component, (fmi2ValueReference * len(names))(*references),
+                      ctypes.c_size_t(len(names)), values)
         self._get, self._set = slave.raw(f"fmi2Get{kind}"), slave.raw(f"fmi2Set{kind}")
         self._slave = slave
 
     def get(self) -> np.ndarray:
         """The current values (a view valid until the next ``get``)."""
-        self._slave.check(self._get(self._slave.fmu.component, self._vr, len(self._vr),
-                                    self._values), self._get)
+        status = self._get(*self._args)
+        if status > _WARNING:
+            self._slave.check(status, self._get)
         return self.array
 
     def set(self, values: Iterable[float]) -> None:
         """Set all variables of the block."""
         self.array[:] = values
-        self._slave.check(self._set(self._slave.fmu.component, self._vr, len(self._vr),
-                                    self._values), self._set)
+        status = self._set(*self._args)
+        if status > _WARNING:
+            self._slave.check(status, self._set)
 
 
 class Slave:
@@ -139,7 +144,12 @@ class Slave:
         global _loaded
         _loaded = True
         self.fmu.instantiate(callbacks=self._callbacks, loggingOn=logging)
+        #: The instance as a ctypes argument of the raw calls.
+        self.component = ctypes.c_void_p(self.fmu.component)
+        # The library without fmpy's argument types: 0.3 us per raw call instead of 0.7.
+        self._raw = undeclared(self.fmu.dll)
         self._do_step = self.raw("fmi2DoStep")
+        self._step_args = (self.component, fmi2Real(), fmi2Real(), fmi2Boolean(1))
 
     def _make_callbacks(self) -> fmi2CallbackFunctions:
         _MESSAGES[self.fmu.instanceName] = self.messages
@@ -162,12 +172,14 @@ class Slave:
         return Block(self, names)
 
     def raw(self, function: str) -> Any:
-        """The FMU's C function ``function`` as fmpy loaded it (argument types set).
+        """The FMU's C function ``function`` with no argument types declared.
 
         The per-step path calls these directly, without fmpy's Python wrapper
-        (about 1 us per call), and checks the status with ``check``.
+        (about 1 us per call) and its argument conversions, so every argument
+        must be a ctypes object of the C type; the result is the fmi2Status
+        (an int), to be checked with ``check``.
         """
-        return getattr(self.fmu.dll, function)
+        return getattr(self._raw, function)
 
     def check(self, status: int, function: Any) -> None:
         """Raise ``FmuError`` with the log when a raw call returned worse than fmi2Warning."""
@@ -228,7 +240,11 @@ class Slave:
 
     def do_step(self, time: float, step: float) -> None:
         """``doStep(time, step)``."""
-        self.check(self._do_step(self.fmu.component, time, step, 1), self._do_step)
+        component, current, size, no_set_state_prior = self._step_args
+        current.value, size.value = time, step
+        status = self._do_step(component, current, size, no_set_state_prior)
+        if status > _WARNING:
+            self.check(status, self._do_step)
 
     def get_state(self) -> Any:
         """An FMU state handle (``fmi2GetFMUstate``); free it with ``free_state``."""

@@ -262,6 +262,14 @@ class CompiledEstimator:
         self._flat_inputs = self._inputs.reshape(9)  # a view: step_values fills it at once
         self._values = np.zeros(14)
         self._values_pointer = compiled.pointer(self._values)
+        # The per-step calls without argument conversions (ccore.undeclared), on
+        # arguments built once; _advance sets dt and the validity flags in place.
+        bare = ccore.undeclared(self._lib)
+        self._dt, self._acc_valid, self._mag_valid = c_double(), c_bool(), c_bool()
+        self._step = bare.est_estimator_step
+        self._step_args = (self._pointer, *self._input_pointers, self._dt, self._acc_valid,
+                           self._mag_valid)
+        self._output_values = bare.est_estimator_output_values
         self._check(self._lib.est_estimator_init(
             self._pointer, ctypes.byref(EstimatorParamsRecord.of(params)),
             compiled.pointer(self._X) if self._enkf else None), "estimator init")
@@ -354,8 +362,8 @@ class CompiledEstimator:
         """One ``est_estimator_step`` with the samples in the input buffer."""
         if not (math.isfinite(dt) and dt > 0):
             raise ValueError(f"dt must be a finite number > 0, got {dt!r}")
-        code = self._lib.est_estimator_step(self._pointer, *self._input_pointers, float(dt),
-                                            bool(acc_valid), bool(mag_valid))
+        self._dt.value, self._acc_valid.value, self._mag_valid.value = dt, acc_valid, mag_valid
+        code = self._step(*self._step_args)
         if code == compiled.BAD_ARGUMENT:
             raise ValueError(f"dt = {dt!r} s needs more than {EST_MAX_SUBSTEPS} substeps of "
                              f"max_substep = {self.params.max_substep!r} s")
@@ -369,7 +377,7 @@ class CompiledEstimator:
         """
         self._flat_inputs[:] = samples
         self._advance(dt, acc_valid, mag_valid)
-        self._lib.est_estimator_output_values(self._pointer, self._values_pointer)
+        self._output_values(self._pointer, self._values_pointer)
         values = self._values.tolist()
         values[13] = int(values[13])
         return values
