@@ -300,10 +300,9 @@ static double safe_cos(double c)
     return fabs(c) >= EST_COS_THETA_MIN ? c : copysign(EST_COS_THETA_MIN, c);
 }
 
-/* D */
-void est_D(const double alpha[3], double out[9])
+/* D, from the angles' cosines and sines */
+static void D_of(Trig t, double out[9])
 {
-    Trig t = trig(alpha);
     double cf = t.cf, sf = t.sf, ct = t.ct, st = t.st, cp = t.cp, sp = t.sp;
     out[0] = cp * ct;
     out[1] = cp * st * sf + sp * cf;
@@ -314,6 +313,11 @@ void est_D(const double alpha[3], double out[9])
     out[6] = st;
     out[7] = -ct * sf;
     out[8] = ct * cf;
+}
+
+void est_D(const double alpha[3], double out[9])
+{
+    D_of(trig(alpha), out);
 }
 
 /* A */
@@ -333,10 +337,9 @@ void est_A(const double alpha[3], double out[9])
     out[8] = 1.0;
 }
 
-/* B */
-void est_B(const double alpha[3], double out[9])
+/* B, from the angles' cosines and sines */
+static void B_of(Trig t, double out[9])
 {
-    Trig t = trig(alpha);
     double ct = t.ct, st = t.st, cp = t.cp, sp = t.sp;
     out[0] = cp * ct;
     out[1] = sp;
@@ -347,6 +350,11 @@ void est_B(const double alpha[3], double out[9])
     out[6] = st;
     out[7] = 0.0;
     out[8] = 1.0;
+}
+
+void est_B(const double alpha[3], double out[9])
+{
+    B_of(trig(alpha), out);
 }
 
 /* rotate_attitude, single state: euler_from_dcm(rotation @ D(alpha)). */
@@ -497,11 +505,12 @@ static void direction_and_jacobian(const double x[6], const double r[3], double 
                                    double H[18])
 {
     double d[9], s[9], Bm[9], block[9];
+    Trig t = trig(x);
     int i, j;
-    est_D(x, d);
+    D_of(t, d);
     est_la_mul_vec(3, 3, d, r, v);
     est_skew(v, s);
-    est_B(x, Bm);
+    B_of(t, Bm);
     est_la_mul(3, 3, 3, s, Bm, block);
     for (i = 0; i < 3; i++) {
         for (j = 0; j < 3; j++) {
@@ -518,6 +527,7 @@ int est_measurement_h_and_H(const EstMeasurement *m, const double x[6], double y
     double e3[3] = {0.0, 0.0, 1.0}; /* model.E3 */
     double d[9], Bm[9], east_body[3], c[3], row[3], u[3], h[3], l[3], ch[3], ul[3];
     const double *level = m->level;
+    Trig t;
     int i, j;
     if (est_measurement_check(m) != EST_OK) {
         return EST_BAD_ARGUMENT;
@@ -544,10 +554,11 @@ int est_measurement_h_and_H(const EstMeasurement *m, const double x[6], double y
         direction_and_jacobian(x, m->n, y, H);
         break;
     case EST_HEADING: /* z = level . (D e), dz/dalpha = (level x D e)' B */
-        est_D(x, d);
+        t = trig(x);
+        D_of(t, d);
         est_la_mul_vec(3, 3, d, m->east, east_body);
         est_cross(level, east_body, c);
-        est_B(x, Bm);
+        B_of(t, Bm);
         est_la_mul(1, 3, 3, c, Bm, row);
         for (j = 0; j < 3; j++) {
             H[j] = row[j];
