@@ -91,7 +91,7 @@ class EstimatorParamsRecord(ctypes.Structure):
                 ("std_bias0", c_double), ("ensemble_size", c_int), ("seed", c_uint64),
                 ("ukf_alpha", c_double), ("ukf_beta", c_double), ("ukf_kappa", c_double),
                 ("gyro_scale_error", c_double), ("gyro_range", c_double),
-                ("supervision", cs.SupervisionParams)]
+                ("sensor_delay", c_double), ("supervision", cs.SupervisionParams)]
 
     @classmethod
     def of(cls, params: EstimatorParams) -> EstimatorParamsRecord:

@@ -21,6 +21,12 @@ does with the samples at ``t``. It reads as its phases:
    own rate error (``gyro_scale_error``) enters the process noise
    (``rate_error_variance``), the error of holding the sample over the coming
    step the reported covariance (``forecast_variance``).
+5. **report** the estimate at ``t + dt``. A real sensor's samples are late: a
+   sample averaged over its interval describes half an interval before its
+   time stamp, and the sensor's digital low-pass delays it further (together
+   1-3 ms for the MEMS IMUs of drones). The filter runs on the samples' own
+   time, so the reported attitude is carried ``sensor_delay`` further with the
+   held rate (``_set_output``), and the forecast's error covers that horizon.
 
 The returned ``Output`` is therefore the estimate at ``t + dt`` given the
 samples up to ``t``.
@@ -40,7 +46,7 @@ from .ekf import CDEKF
 from .enkf import CDEnKF
 from .innovation import Innovation
 from .measurements import Measurement
-from .model import A, AttitudeModel
+from .model import A, AttitudeModel, rotate_attitude
 from .params import EstimatorParams
 from .records import array_field, from_dict, to_dict
 from .rotations import so3_exp
@@ -422,24 +428,30 @@ class Estimator:
     def forecast_variance(self, u: np.ndarray, dt: float) -> float:
         r"""Rotation error variance (rad^2 per axis) of the reported forecast's held sample.
 
-        The output at ``t + dt`` holds the sample at ``t`` over the step. If the
-        rate keeps changing as it did over the previous step, by ``Delta`` over
-        this one, the held rotation is off by about ``|Delta| dt / 2`` along the
-        direction of ``Delta``, which may be any axis: ``(|Delta| dt / 2)^2`` per
-        axis covers it (with a third of it, 1 Hz steps left 5-8 % of the angle
-        errors outside 3 sigma). The next step corrects it
-        (the interpolation), so it enters the reported covariance only. Never
-        more than ``UNKNOWN_ROTATION_VARIANCE``.
+        The output at ``t + dt`` holds the sample at ``t`` over the step and the
+        ``sensor_delay`` beyond it, a horizon ``T = dt + sensor_delay``. If the
+        rate keeps changing as it did over the previous step, at ``c = |Delta| /
+        dt_prev``, the held rotation is off by about ``c T^2 / 2`` along the
+        direction of ``Delta``, which may be any axis: ``(c T^2 / 2)^2`` per axis
+        covers it (with a third of it, 1 Hz steps left 5-8 % of the angle errors
+        outside 3 sigma). The next step corrects the part over ``dt`` (the
+        interpolation), so it enters the reported covariance only. Never more
+        than ``UNKNOWN_ROTATION_VARIANCE``.
         """
         s = self.state
         if not s.have_previous:
             return 0.0
-        change = float(np.linalg.norm(u - s.previous_gyro)) * dt / s.previous_dt
-        return min((change * dt / 2.0) ** 2, UNKNOWN_ROTATION_VARIANCE)
+        change = float(np.linalg.norm(u - s.previous_gyro)) / s.previous_dt
+        horizon = dt + self.params.sensor_delay
+        return min((change * horizon * horizon / 2.0) ** 2, UNKNOWN_ROTATION_VARIANCE)
 
     def _set_output(self, nis: float, status: Status) -> None:
+        """The estimate at ``t + dt``, carried ``sensor_delay`` further with the held rate."""
         s = self.state
         s.output_x = self.filter.mean.copy()
+        if s.have_previous and self.params.sensor_delay > 0:
+            rotation = so3_exp(-(s.held_rate - s.output_x[3:]) * self.params.sensor_delay)
+            s.output_x[:3] = rotate_attitude(s.output_x[:3], rotation)
         s.output_P = self.filter.covariance.copy()
         if s.forecast_variance > 0:
             A_end = A(s.output_x[:3])

@@ -65,6 +65,7 @@ class EstimatorParams:
     gate_timeout : s, chi-square gates (``supervision/gate.py``).
     gyro_scale_error : relative gyro rate error (process noise, ``online.py``).
     gyro_range : rad/s, gyro full scale; saturated samples (``online.py``), 0: no test.
+    sensor_delay : s, the samples' latency; the outputs are forecast over it (``online.py``).
     rest_detection, rest_gyro_threshold, rest_acc_threshold, rest_time,
     rest_rate_std : rest detection (``supervision/rest.py``).
     """
@@ -111,14 +112,18 @@ class EstimatorParams:
     mag_new_field_time: float = _start("mag_new_field_time")
     mag_new_field_rate: float = _start("mag_new_field_rate")
     gyro_range: float = _start("gyro_range")
+    sensor_delay: float = _start("sensor_delay")
 
     def supervision_disabled(self) -> EstimatorParams:
-        """A copy with every sensor test and adaptation off: the plain filter of ``PROBLEM.md``."""
+        """A copy with every sensor test and adaptation off: the plain filter of ``PROBLEM.md``.
+
+        Its samples are taken at their own time (``sensor_delay`` 0), as ``PROBLEM.md``'s are.
+        """
         return self.replace(
             acc_gate=0.0, acc_norm_tolerance=0.0, acc_adapt_time=0.0, acc_lowpass_time=0.0,
             mag_gate=0.0, mag_norm_tolerance=0.0, mag_dip_tolerance=0.0, mag_heading_only=False,
             mag_field_error=0.0, mag_correlation_time=0.0, gyro_scale_error=0.0,
-            rest_detection=False, gyro_range=0.0,
+            rest_detection=False, gyro_range=0.0, sensor_delay=0.0,
         )
 
     def __post_init__(self) -> None:

@@ -245,6 +245,9 @@ def _parameters() -> list[Variable]:
           "acceleration, which the accelerometer low-pass averages out; with acc_noise_std it "
           "sets how far the low-pass is shortened while the gyro bias is uncertain (0: the "
           "sensor noise alone)", "m/s2", **_NON_NEGATIVE),
+        p("sensor_delay", 73, "Real", 0.002, "Latency of the sensor samples: those set at t "
+          "were measured this long before; the outputs are forecast over it with the held "
+          "gyro rate (0: samples at their own time, as the plant's)", "s", low=0.0, high=0.5),
     ]
 
 

@@ -201,7 +201,8 @@ static void initial_covariance(const EstEstimatorParams *p, double P0[36])
     }
 }
 
-/* Estimator._set_output: the filter's estimate, the forecast variance added, the singularity bit. */
+/* Estimator._set_output: the filter's estimate carried sensor_delay further, the forecast
+ * variance added, the singularity bit. */
 static int set_output(EstEstimator *e, double nis, int status)
 {
     EstEstimatorState *s = &e->state;
@@ -210,6 +211,14 @@ static int set_output(EstEstimator *e, double nis, int status)
     code = estimate(e, x, P);
     if (code != EST_OK) {
         return code;
+    }
+    if (s->have_previous && e->params.sensor_delay > 0.0) { /* carried sensor_delay further */
+        double v[3], rotation[9];
+        for (i = 0; i < 3; i++) {
+            v[i] = -(s->held_rate[i] - x[3 + i]) * e->params.sensor_delay;
+        }
+        est_so3_exp(v, rotation);
+        est_rotate_attitude(x, rotation, x);
     }
     if (s->forecast_variance > 0.0) {
         double A_end[9], AAT[9];
@@ -456,16 +465,18 @@ double est_estimator_forecast_variance(const EstEstimator *estimator, const doub
                                        double dt)
 {
     const EstEstimatorState *s = &estimator->state;
-    double change[3], rate, variance, unknown = pow(PI, 2.0) / 3.0; /* UNKNOWN_ROTATION_... */
+    double difference[3], change, horizon, variance;
+    double unknown = pow(PI, 2.0) / 3.0; /* UNKNOWN_ROTATION_VARIANCE */
     int i;
     if (!s->have_previous) {
         return 0.0;
     }
     for (i = 0; i < 3; i++) {
-        change[i] = u[i] - s->previous_gyro[i];
+        difference[i] = u[i] - s->previous_gyro[i];
     }
-    rate = norm3(change) * dt / s->previous_dt;
-    variance = pow(rate * dt / 2.0, 2.0);
+    change = norm3(difference) / s->previous_dt;
+    horizon = dt + estimator->params.sensor_delay;
+    variance = pow(change * horizon * horizon / 2.0, 2.0);
     return unknown < variance ? unknown : variance; /* min(variance, ...): NaN stays */
 }
 

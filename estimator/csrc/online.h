@@ -76,6 +76,7 @@ typedef struct {
     double ukf_kappa;
     double gyro_scale_error;  /* 1, relative gyro rate error */
     double gyro_range;        /* rad/s, gyro full scale (0: no saturation test) */
+    double sensor_delay;      /* s, latency of the samples: outputs forecast over it */
     EstSupervisionParams supervision; /* the supervisors' fields */
 } EstEstimatorParams;
 

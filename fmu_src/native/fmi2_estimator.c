@@ -183,6 +183,7 @@ static void ae_fill(const AeInstance *c, EstEstimatorParams *p) {
     p->ukf_kappa = V(UKF_KAPPA);
     p->gyro_scale_error = V(GYRO_SCALE_ERROR);
     p->gyro_range = V(GYRO_RANGE);
+    p->sensor_delay = V(SENSOR_DELAY);
     s->g = V(G);
     s->gate_timeout = V(GATE_TIMEOUT);
     s->acc_noise_std = V(ACC_NOISE_STD);

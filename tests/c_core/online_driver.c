@@ -66,6 +66,7 @@ static void default_params(EstEstimatorParams *p, int filter, int members, uint6
     p->ukf_kappa = 0.0;
     p->gyro_scale_error = 0.001;
     p->gyro_range = 2000.0 * PI / 180.0;
+    p->sensor_delay = 0.002;
     s->g = 9.81;
     s->gate_timeout = config == 1 ? 0.0 : 1.0;
     s->acc_noise_std = 0.05;
