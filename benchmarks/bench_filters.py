@@ -22,7 +22,8 @@ linearly interpolated one, i.e. a plain zero-order hold, as the baselines);
 "neither" has both off (these three on the numpy reference, which the
 zero-order-hold variant patches).
 
-Samples: the tests' truth generator, 10 s at 100 Hz. Run from the repository
+Samples: the tests' truth generator, 10 s at 100 Hz, taken at their time
+stamps (so ``sensor_delay`` 0, as the baselines assume). Run from the repository
 root: ``python benchmarks/bench_filters.py``; best of ``--repeat`` runs.
 """
 
@@ -61,7 +62,7 @@ def ours(
     interpolate: bool = True,
 ) -> tuple[float, np.ndarray]:
     params = EstimatorParams(filter=name, init_from_data=False, attitude0=(0.1, -0.05, 0.3),
-                             bias0=(0.0, 0.0, 0.0))
+                             bias0=(0.0, 0.0, 0.0), sensor_delay=0.0)
     estimator = make_estimator(params if supervised else params.supervision_disabled(),
                                reference=reference or not interpolate)
     if not interpolate:

@@ -38,6 +38,7 @@ ABLATION = {
     "gates off": {"acc_gate": 0.0, "mag_gate": 0.0},
     "gyro scale error off": {"gyro_scale_error": 0.0},
     "rest detection off": {"rest_detection": False},
+    "sensor delay off": {"sensor_delay": 0.0},
 }
 
 
