@@ -163,8 +163,8 @@ static int filter_innovation(EstEstimator *e, const EstMeasurement *m, EstInnova
     }
 }
 
-/* self.filter.correct(measurement, innovation) */
-/* Filter.correct with the gain K of `innovation` (est_innovation_gain). */
+/* self.filter.correct(measurement, innovation), with the gain K of `innovation`
+ * (est_innovation_gain). */
 static int filter_correct(EstEstimator *e, const EstMeasurement *m, const EstInnovation *innovation,
                           const double K[18])
 {
@@ -212,7 +212,7 @@ static int set_output(EstEstimator *e, double nis, int status)
     if (code != EST_OK) {
         return code;
     }
-    if (s->have_previous && e->params.sensor_delay > 0.0) { /* carried sensor_delay further */
+    if (s->have_previous && e->params.sensor_delay > 0.0) {
         double v[3], rotation[9];
         for (i = 0; i < 3; i++) {
             v[i] = -(s->held_rate[i] - x[3 + i]) * e->params.sensor_delay;
