@@ -107,9 +107,10 @@ class DecisionRecord(ctypes.Structure):
 class AccelerometerRecord(ctypes.Structure):
     """``EstAccelerometerState``: ``accelerometer.AccelerometerState``."""
 
-    _fields_ = [("started", c_bool), ("frame", _M33), ("stages", _M23),
+    _fields_ = [("started", c_bool), ("age", c_double), ("frame", _M33), ("stages", _M23),
                 ("lag", _M33 * 2), ("lag_offset", _M23), ("frame_mean", _V3),
-                ("norm_mean", c_double), ("variance", c_double), ("norm_variance", c_double),
+                ("norm_mean", c_double), ("across_variance", c_double),
+                ("along_variance", c_double), ("norm_variance", c_double),
                 ("gate", GateRecord)]
 
 

@@ -5,7 +5,10 @@ estimator zeros in its first step (connector start values; the estimator
 skips the unusable accelerometer and magnetometer and aligns one sample
 later), and it stores the outputs after the step from ``t`` in the row of
 ``t``. So its row ``k`` is compared with the master's row ``k + 1``: the
-plant identically, the estimator once the one-sample difference has decayed.
+plant identically, the estimator to within what the one-sample difference
+leaves: the z gyro bias keeps about 2.5e-4 rad/s of it for tens of seconds
+(inside its own sigma), and the headings drift apart by that [measured: at
+most 2.2e-3 rad from 10 s to 12 s; a wrong connection is degrees off].
 """
 
 from __future__ import annotations
@@ -58,5 +61,5 @@ def test_ssp_result_matches_the_master(fmus, isolated):
     estimate = np.column_stack([result[f"estimator.{k}"][:n] for k in ("phi", "theta", "psi")])
     difference = np.abs(estimate - master["x"][1:n + 1, :3])
     time = result["time"][:n]
-    assert difference[time >= 10.0].max() < 1e-3, difference[time >= 10.0].max()
+    assert difference[time >= 10.0].max() < 5e-3, difference[time >= 10.0].max()
     assert difference[time < 0.5].max() > 1e-4  # the first steps do differ

@@ -172,7 +172,7 @@ def test_state_round_trip_with_active_supervision(filter_name):
     for k in range(half):
         one.step(truth.gyro[k], acc[k], truth.mag[k], 0.01)
     state = json.loads(json.dumps(one.get_state()))
-    assert state["supervision"]["accelerometer"]["variance"] > 0.0  # part of the state
+    assert state["supervision"]["accelerometer"]["across_variance"] > 0.0  # part of the state
     resumed = Estimator(params)
     resumed.set_state(state)
     for k in range(half, half + 150):

@@ -849,6 +849,7 @@ def test_header_constants_are_the_python_ones():
         assert defines.pop(f"EST_STATUS_{bit.name}") == int(bit), bit
     expected = {
         "EST_ACC_MEAN_TIME": accelerometer.MEAN_TIME,
+        "EST_ACC_ALONG_RATIO_MAX": accelerometer.ALONG_RATIO_MAX,
         "EST_MAG_CURRENT_TIME": magnetometer.CURRENT_TIME,
         "EST_MAG_UNDISTURBED_TIME": magnetometer.UNDISTURBED_TIME,
         "EST_MAG_REFERENCE_TIME": magnetometer.REFERENCE_TIME,

@@ -300,9 +300,11 @@ void est_accelerometer_init(EstAccelerometerState *state, const EstSupervisionPa
 }
 
 /* AccelerometerSupervisor._memory, with P the estimate's covariance. */
-static double acc_memory(const EstSupervisionParams *p, double tau, double dt, const double P[36])
+static double acc_memory(const EstSupervisionParams *p, const EstAccelerometerState *s,
+                         double tau, double dt, const double P[36])
 {
     double largest = P[21], bias_std, sigma; /* max(P[3, 3], P[4, 4], P[5, 5]) */
+    tau = py_min(tau, s->age);
     if (P[28] > largest) {
         largest = P[28];
     }
@@ -339,33 +341,54 @@ static void acc_filtered(EstAccelerometerState *s, const double acc[3], double d
     mat_vec((const double(*)[3])s->frame, out, force);
 }
 
-/* AccelerometerSupervisor._acceleration_variance */
-static double acc_acceleration_variance(const EstSupervisionParams *p, EstAccelerometerState *s,
-                                        const double force[3], double dt, const double P[36],
-                                        bool first)
+/* AccelerometerSupervisor._acceleration_variance: sigma_perp^2 into *across, sigma_n^2 into
+ * *along, the force's direction (body axes, zero for a zero force) into n. */
+static void acc_acceleration_variance(const EstSupervisionParams *p, EstAccelerometerState *s,
+                                      const double force[3], double dt, const double P[36],
+                                      bool first, double correlation_time, double *across,
+                                      double *along, double n[3])
 {
-    double in_frame[3], deviation[3], window, k, fluctuation, norm, norm_deviation;
+    double in_frame[3], deviation[3], direction[3] = {0.0}, across_part[3], window, k;
+    double scale, norm;
+    double along_deviation, across_deviation, norm_deviation;
     int i;
     mat_t_vec((const double(*)[3])s->frame, force, in_frame);
     if (first) {
         memcpy(s->frame_mean, in_frame, sizeof in_frame);
     }
-    window = acc_memory(p, EST_ACC_MEAN_TIME, dt, P);
+    window = acc_memory(p, s, EST_ACC_MEAN_TIME, dt, P);
     k = 1.0 - exp(-dt / window);
     for (i = 0; i < 3; i++) {
         s->frame_mean[i] += k * (in_frame[i] - s->frame_mean[i]);
     }
+    scale = sqrt(1.0 + correlation_time / window);
     for (i = 0; i < 3; i++) {
-        deviation[i] = in_frame[i] - s->frame_mean[i];
+        deviation[i] = (in_frame[i] - s->frame_mean[i]) * scale;
     }
-    fluctuation = dot3(deviation, deviation) / 3.0;
     norm = norm3(force);
+    if (norm > 0.0) {
+        for (i = 0; i < 3; i++) {
+            direction[i] = in_frame[i] / norm;
+        }
+    }
+    along_deviation = pow(dot3(deviation, direction), 2.0);
+    across_part[0] = deviation[1] * direction[2] - deviation[2] * direction[1]; /* np.cross */
+    across_part[1] = deviation[2] * direction[0] - deviation[0] * direction[2];
+    across_part[2] = deviation[0] * direction[1] - deviation[1] * direction[0];
+    across_deviation = dot3(across_part, across_part) / 2.0;
     s->norm_mean = est_average_step(s->norm_mean, norm, EST_ACC_MEAN_TIME, dt);
     norm_deviation = pow(norm - s->norm_mean, 2.0);
-    s->variance = est_average_step(s->variance, py_max(fluctuation, norm_deviation),
-                                   p->acc_adapt_time, dt);
+    s->across_variance = est_average_step(s->across_variance, across_deviation,
+                                          p->acc_adapt_time, dt);
+    s->along_variance = est_average_step(s->along_variance,
+                                         py_max(along_deviation, norm_deviation),
+                                         p->acc_adapt_time, dt);
     s->norm_variance = est_average_step(s->norm_variance, norm_deviation, p->acc_adapt_time, dt);
-    return s->variance;
+    *across = s->across_variance;
+    *along = s->along_variance;
+    for (i = 0; i < 3; i++) {
+        n[i] = norm > 0.0 ? force[i] / norm : 0.0;
+    }
 }
 
 /* AccelerometerSupervisor.measurement */
@@ -375,27 +398,43 @@ bool est_accelerometer_measurement(const EstSupervisionParams *params,
                                    int *status)
 {
     const EstSupervisionParams *p = params;
-    double memory, force[3], variance, y[3];
+    double memory, force[3], y[3], noise;
     bool first;
-    int i;
+    int i, j;
     *status = 0;
     if (0.0 < p->acc_norm_tolerance && p->acc_norm_tolerance < fabs(norm3(acc) - p->g)) {
         *status = EST_STATUS_ACC_REJECTED | EST_STATUS_ACC_NORM;
         return false;
     }
     first = !state->started;
-    memory = acc_memory(p, p->acc_lowpass_time, dt, P);
+    state->age += dt;
+    memory = acc_memory(p, state, p->acc_lowpass_time, dt, P);
     acc_filtered(state, acc, dt, memory, force);
-    variance = pow(p->acc_noise_std, 2.0);
-    if (p->acc_adapt_time > 0.0) {
-        double correlation_time = est_lowpassed_correlation_time(p->acc_correlation_time, memory);
-        double acceleration = acc_acceleration_variance(p, state, force, dt, P, first);
-        variance += acceleration * est_white_equivalent(correlation_time, dt);
-    }
     for (i = 0; i < 3; i++) {
         y[i] = force[i] / p->g;
     }
-    set_measurement(out, EST_GRAVITY, 3, y, variance / pow(p->g, 2.0));
+    noise = pow(p->acc_noise_std, 2.0);
+    set_measurement(out, EST_GRAVITY, 3, y, noise);
+    if (p->acc_adapt_time > 0.0) {
+        double correlation_time = est_lowpassed_correlation_time(p->acc_correlation_time, memory);
+        double factor = est_white_equivalent(correlation_time, dt), across, along, n[3];
+        double across_R, along_R;
+        acc_acceleration_variance(p, state, force, dt, P, first, correlation_time, &across,
+                                  &along, n);
+        across_R = noise + factor * across;
+        along_R = noise + py_min(factor * along, EST_ACC_ALONG_RATIO_MAX * across_R);
+        for (i = 0; i < 3; i++) {
+            for (j = 0; j < 3; j++) {
+                out->R[i][j] = across_R * (i == j ? 1.0 : 0.0) +
+                               (along_R - across_R) * (n[i] * n[j]);
+            }
+        }
+    }
+    for (i = 0; i < 3; i++) {
+        for (j = 0; j < 3; j++) {
+            out->R[i][j] /= pow(p->g, 2.0);
+        }
+    }
     memcpy(out->lag, state->lag[1], sizeof out->lag); /* the second stage's */
     memcpy(out->lag_offset, state->lag_offset[1], sizeof out->lag_offset);
     return true;

@@ -53,6 +53,7 @@
 
 /* ---- module constants (the Python name in brackets) ---- */
 #define EST_ACC_MEAN_TIME 10.0          /* s [accelerometer.MEAN_TIME] */
+#define EST_ACC_ALONG_RATIO_MAX 1e6     /* [accelerometer.ALONG_RATIO_MAX] */
 #define EST_MAG_CURRENT_TIME 0.05       /* s [magnetometer.CURRENT_TIME] */
 #define EST_MAG_UNDISTURBED_TIME 0.5    /* s [magnetometer.UNDISTURBED_TIME] */
 #define EST_MAG_REFERENCE_TIME 20.0     /* s [magnetometer.REFERENCE_TIME] */
@@ -109,13 +110,15 @@ typedef struct {
 /* accelerometer.AccelerometerState */
 typedef struct {
     bool started;
+    double age;            /* s the low-pass has taken samples since its (re)start */
     double frame[3][3];    /* gyro-propagated frame: its own axes to current body axes */
     double stages[2][3];   /* low-pass stages of the specific force, frame axes (m/s^2) */
     double lag[2][3][3];   /* per stage: age integral of the rotations to now (s, body axes) */
     double lag_offset[2][3]; /* per stage: that of the bias estimates used (rad, body axes) */
     double frame_mean[3];  /* slow mean of the filtered specific force, frame axes (m/s^2) */
     double norm_mean;      /* slow mean of its norm (m/s^2), started at g */
-    double variance;       /* acceleration variance per axis (m/s^2)^2 */
+    double across_variance; /* acceleration variance per axis across the force (m/s^2)^2 */
+    double along_variance; /* acceleration variance along the force (m/s^2)^2 */
     double norm_variance;  /* average squared deviation of the norm (m/s^2)^2 */
     EstGateState gate;
 } EstAccelerometerState;
