@@ -2,7 +2,8 @@
 
 ``CompiledEstimator(params)`` has the methods of ``estimator.online.Estimator``
 (``reset``, ``initialize``, ``step``, ``output``, ``get_state``, ``set_state``,
-``saturated``, ``rate_error_variance``, ``forecast_variance``) and returns the
+``saturated``, ``rate_error_variance``, ``interpolation_variance``,
+``forecast_variance``) and returns the
 same ``Output``; one ``step`` is one call into the core, which screens the
 samples, aligns, updates with the supervision's gates, checks for a lost track
 and predicts, exactly as ``Estimator.step`` does (the numpy class is the
@@ -115,7 +116,8 @@ class EstimatorStateRecord(ctypes.Structure):
 
     _fields_ = [("needs_alignment", c_bool), ("needs_reference", c_bool),
                 ("needs_realignment", c_bool), ("have_previous", c_bool),
-                ("previous_gyro", _V3), ("previous_dt", c_double), ("held_rate", _V3),
+                ("previous_gyro", _V3), ("previous_dt", c_double), ("earlier_gyro", _V3),
+                ("earlier_dt", c_double), ("held_rate", _V3),
                 ("forecast_variance", c_double), ("output_x", _V6), ("output_P", _M66),
                 ("output_nis", c_double), ("output_status", c_int)]
 
@@ -163,6 +165,7 @@ SIGNATURES: dict[str, tuple[list[Any], Any]] = {
     "est_estimator_covariance": ([_EST, _DOUBLES], c_int),
     "est_estimator_saturated": ([_EST, _DOUBLES], c_bool),
     "est_estimator_rate_error_variance": ([_EST, _DOUBLES, c_double, c_bool], c_double),
+    "est_estimator_interpolation_variance": ([_EST, _DOUBLES, c_double], c_double),
     "est_estimator_forecast_variance": ([_EST, _DOUBLES, c_double], c_double),
 }
 
@@ -420,6 +423,11 @@ class CompiledEstimator:
         """``Estimator.rate_error_variance``: rad^2 per axis over ``dt`` (s) with ``u`` (rad/s)."""
         return float(self._lib.est_estimator_rate_error_variance(
             self._pointer, compiled.pointer(_vector(u)), dt, bool(saturated)))
+
+    def interpolation_variance(self, u: np.ndarray, dt: float) -> float:
+        """``Estimator.interpolation_variance``: rad^2 per axis, ``u`` (rad/s) held over ``dt``."""
+        return float(self._lib.est_estimator_interpolation_variance(
+            self._pointer, compiled.pointer(_vector(u)), dt))
 
     def forecast_variance(self, u: np.ndarray, dt: float) -> float:
         """``Estimator.forecast_variance``: rad^2 per axis of the held sample ``u`` over ``dt``."""

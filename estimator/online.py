@@ -18,9 +18,10 @@ does with the samples at ``t``. It reads as its phases:
    gyro interpolated linearly between that sample and this one (the body
    rotation ``-(u_k - u_{k-1}) dt_{k-1} / 2``, which removes the half-step lag
    of a zero-order hold: about 0.3 deg at 60 deg/s and 100 Hz). The gyro's
-   own rate error (``gyro_scale_error``) enters the process noise
-   (``rate_error_variance``), the error of holding the sample over the coming
-   step the reported covariance (``forecast_variance``).
+   own rate error (``gyro_scale_error``) and what the interpolation misses of
+   a curving rate enter the process noise (``rate_error_variance``,
+   ``interpolation_variance``), the error of holding the sample over the
+   coming step the reported covariance (``forecast_variance``).
 5. **report** the estimate at ``t + dt``. A real sensor's samples are late: a
    sample averaged over its interval describes half an interval before its
    time stamp, and the sensor's digital low-pass delays it further (together
@@ -115,6 +116,10 @@ class EstimatorState:
     previous_gyro: np.ndarray = array_field(3)
     """rad/s, the gyro sample of the previous step."""
     previous_dt: float = 0.0
+    earlier_gyro: np.ndarray = array_field(3)
+    """rad/s, the gyro sample of the step before the previous one."""
+    earlier_dt: float = 0.0
+    """s, that step's length; 0 while there is none."""
     held_rate: np.ndarray = array_field(3)
     """rad/s, the gyro rate the previous step's forecast held."""
     forecast_variance: float = 0.0
@@ -390,6 +395,9 @@ class Estimator:
         if s.have_previous and correct_previous:
             rotation = -(0.5 * (u + s.previous_gyro) - s.held_rate) * s.previous_dt
         variance = self.rate_error_variance(u, dt, saturated)
+        if rotation is not None:
+            variance = min(variance + self.interpolation_variance(u, dt),
+                           UNKNOWN_ROTATION_VARIANCE)
         self.filter.predict(u, dt, rotation, variance)
         s.forecast_variance = self.forecast_variance(u, dt)
         body_rotation = so3_exp(-(u - self.filter.mean[3:]) * dt)
@@ -399,6 +407,8 @@ class Estimator:
             self.accelerometer.restart()
         else:
             self.accelerometer.advance(body_rotation, self.filter.mean[3:], dt)
+        if s.have_previous:
+            s.earlier_gyro, s.earlier_dt = s.previous_gyro, s.previous_dt
         s.previous_gyro, s.previous_dt, s.held_rate = u.copy(), dt, u.copy()
         s.have_previous = True
 
@@ -419,6 +429,35 @@ class Estimator:
         if saturated:
             variance += (self.params.gyro_range * dt) ** 2
         return min(variance, UNKNOWN_ROTATION_VARIANCE)
+
+    def interpolation_variance(self, u: np.ndarray, dt: float) -> float:
+        r"""Rotation error variance (rad^2 per axis) the previous step's interpolation leaves.
+
+        Interpolating the rate linearly between two samples ``h`` apart misses
+        the rotation ``omega'' h^3 / 12`` of a rate that curves at ``omega''``,
+        which may be along any axis: ``|omega''|^2 h^6 / 144`` per axis. The
+        second divided difference ``c`` of the last three samples (``u`` the
+        new one, held over ``dt``) measures the curvature, but also the samples'
+        white noise (``PROBLEM.md``: variance ``sigma_g^2 / dt_j`` per axis for
+        a sample held over ``dt_j``), whose part of ``|c|^2`` is subtracted:
+
+        .. math:: E|c_w|^2 = \frac{12\,\sigma_g^2}{(h_1 + h_2)^2}\left(
+                  \frac{1}{h_1^2 dt} + \frac{(1/h_1 + 1/h_2)^2}{h_1}
+                  + \frac{1}{h_2^3}\right)
+
+        (``h_1`` the previous step, ``h_2`` the one before). 0 until three
+        samples are known. (Without it, with 1 s steps the CDUKF's roll, pitch
+        and yaw errors were 95.6 % inside 3 sigma, 98.3 % with it.)
+        """
+        s = self.state
+        if s.earlier_dt <= 0:
+            return 0.0
+        h1, h2 = s.previous_dt, s.earlier_dt
+        curvature = 2.0 * ((u - s.previous_gyro) / h1 - (s.previous_gyro - s.earlier_gyro) / h2) \
+            / (h1 + h2)
+        noise = 12.0 * self.params.gyro_noise_density**2 / (h1 + h2) ** 2 * (
+            1.0 / (h1 * h1 * dt) + (1.0 / h1 + 1.0 / h2) ** 2 / h1 + 1.0 / (h2 * h2 * h2))
+        return max(0.0, float(np.sum(curvature * curvature)) - noise) * h1**6 / 144.0  # C's order
 
     def saturated(self, u: np.ndarray) -> bool:
         """Whether a component of the gyro sample ``u`` (rad/s) is beyond 99 % of ``gyro_range``."""

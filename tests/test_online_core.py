@@ -29,14 +29,15 @@ Near theta = +-90 deg phi, psi and the covariance are ill conditioned: there
 two more numpy references run alongside, with ``std_att0``, the noise
 parameters and every gyro sample one unit in the last place larger (and
 smaller), and each quantity is compared within the larger of ``TOL`` and
-four times what those references have moved so far by round-off alone (as
+``SHADOW_FACTOR`` times what those references have moved so far by round-off alone (as
 ``tests/test_estimator_core.py::test_sequence_through_gimbal_lock``, whose
 single perturbation of P0 proved too small a sample of the C's round-off at
 every step); the status is compared exactly as everywhere.
 
 Also: the normals (``normals.c``: integers and uniforms exactly, the normals
 within a few units in the last place), TRIAD (``alignment.c``), the helpers
-``saturated``, ``rate_error_variance`` and ``forecast_variance``, a state saved
+``saturated``, ``rate_error_variance``, ``interpolation_variance`` and
+``forecast_variance``, a state saved
 on either path restored on the other (through JSON) and continued, a bad
 ``dt`` refused with nothing changed, and ``tests/c_core/online_driver.c``
 (thousands of steps of every filter with NaN, infinite and huge inputs and
@@ -77,6 +78,11 @@ BROAD = ROOT.parent / "shared" / "data" / "broad"
 TOL = 1e-9
 FILTERS = ("ekf", "ukf", "enkf")
 MEASURES = ("euler", "attitude", "bias", "covariance", "std", "nis")
+#: Near theta = +-90 deg: the tolerance in units of the shadow references' movement. It
+#: was 4 while the accelerometer's R was a multiple of I; with its parts across and
+#: along the force (a full R) the covariance differed by up to 4.4 times that movement
+#: [measured: 1.10e-9 against 2.5e-10, CDUKF hold90_spin], so 8.
+SHADOW_FACTOR = 8.0
 
 #: Largest difference seen per label (scaled as compared), for the record (``-s`` prints it).
 LARGEST: dict[str, float] = {}
@@ -354,7 +360,7 @@ def drive(label: str, params: EstimatorParams, samples: Samples, *,
             for key, value in output_differences(s, r).items():
                 spread[key] = max(spread[key], value)
         for key, value in output_differences(c, r).items():
-            tol = max(TOL, 4.0 * spread[key])
+            tol = max(TOL, SHADOW_FACTOR * spread[key])
             _record(f"{label} {key}", value)
             assert value <= tol, f"{label} {where}: {key} differs by {value:.3g} (tol {tol:.3g})"
 
@@ -375,7 +381,7 @@ def check_final_states(label: str, run: Run) -> None:
     tolerance: dict[str, float] = {}
     for shadow in run.shadows:
         for path, value in state_differences(shadow.get_state(), r).items():
-            tolerance[path] = max(tolerance.get(path, 0.0), 4.0 * value)
+            tolerance[path] = max(tolerance.get(path, 0.0), SHADOW_FACTOR * value)
     agree_states(label, run.twin.get_state(), r, tolerance)
 
 
@@ -623,6 +629,8 @@ def test_the_helpers_and_the_interface_are_the_numpy_ones(core):
                                  run.reference.rate_error_variance(u, dt, flag)) <= TOL
             assert _relative(run.twin.forecast_variance(u, dt),
                              run.reference.forecast_variance(u, dt)) <= TOL
+            assert _relative(run.twin.interpolation_variance(u, dt),
+                             run.reference.interpolation_variance(u, dt)) <= TOL
         assert _relative(run.twin.mean[3:], run.reference.filter.mean[3:]) <= TOL
         assert _normwise(run.twin.covariance, run.reference.filter.covariance) <= TOL
 

@@ -28,10 +28,16 @@ size_t est_estimator_size(void) { return sizeof(EstEstimator); }
 
 /* ---- numpy idioms ------------------------------------------------------------------ */
 
-/* float(np.linalg.norm(v)) of a 3-vector: sqrt(v @ v), summed in index order. */
+/* a @ b of two 3-vectors, summed in index order. */
+static double dot3(const double a[3], const double b[3])
+{
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+}
+
+/* float(np.linalg.norm(v)) of a 3-vector: sqrt(v @ v). */
 static double norm3(const double v[3])
 {
-    return sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+    return sqrt(dot3(v, v));
 }
 
 /* float(np.max(np.abs(v))) of a 3-vector: NaN if any entry is NaN. */
@@ -480,6 +486,25 @@ double est_estimator_forecast_variance(const EstEstimator *estimator, const doub
     return unknown < variance ? unknown : variance; /* min(variance, ...): NaN stays */
 }
 
+double est_estimator_interpolation_variance(const EstEstimator *estimator, const double u[3],
+                                            double dt)
+{
+    const EstEstimatorState *s = &estimator->state;
+    double curvature[3], h1 = s->previous_dt, h2 = s->earlier_dt, noise, excess;
+    int i;
+    if (h2 <= 0.0) {
+        return 0.0;
+    }
+    for (i = 0; i < 3; i++) {
+        curvature[i] = 2.0 * ((u[i] - s->previous_gyro[i]) / h1 -
+                              (s->previous_gyro[i] - s->earlier_gyro[i]) / h2) / (h1 + h2);
+    }
+    noise = 12.0 * pow(estimator->params.model.gyro_noise_density, 2.0) / pow(h1 + h2, 2.0) *
+            (1.0 / (h1 * h1 * dt) + pow(1.0 / h1 + 1.0 / h2, 2.0) / h1 + 1.0 / (h2 * h2 * h2));
+    excess = dot3(curvature, curvature) - noise;
+    return (excess > 0.0 ? excess : 0.0) * pow(h1, 6.0) / 144.0; /* max(0.0, ...) */
+}
+
 /* Estimator._predict: propagate to t + dt, and the accelerometer's frame with it. */
 static int predict(EstEstimator *e, const double u[3], double dt, bool correct_previous,
                    bool saturated)
@@ -495,6 +520,11 @@ static int predict(EstEstimator *e, const double u[3], double dt, bool correct_p
         rotation_or_null = rotation;
     }
     variance = est_estimator_rate_error_variance(e, u, dt, saturated);
+    if (rotation_or_null != NULL) {
+        double unknown = pow(PI, 2.0) / 3.0; /* UNKNOWN_ROTATION_VARIANCE */
+        variance += est_estimator_interpolation_variance(e, u, dt);
+        variance = unknown < variance ? unknown : variance; /* min(variance, ...) */
+    }
     code = filter_predict(e, u, dt, rotation_or_null, variance);
     if (code != EST_OK) {
         return code;
@@ -517,6 +547,10 @@ static int predict(EstEstimator *e, const double u[3], double dt, bool correct_p
         est_accelerometer_restart(&e->accelerometer);
     } else {
         est_accelerometer_advance(&e->accelerometer, body, &x[3], dt);
+    }
+    if (s->have_previous) {
+        memcpy(s->earlier_gyro, s->previous_gyro, sizeof s->earlier_gyro);
+        s->earlier_dt = s->previous_dt;
     }
     memcpy(s->previous_gyro, u, sizeof s->previous_gyro);
     s->previous_dt = dt;

@@ -88,6 +88,8 @@ typedef struct {
     bool have_previous;
     double previous_gyro[3];   /* rad/s, the gyro sample of the previous step */
     double previous_dt;        /* s */
+    double earlier_gyro[3];    /* rad/s, the gyro sample of the step before the previous one */
+    double earlier_dt;         /* s, that step's length; 0 while there is none */
     double held_rate[3];       /* rad/s, the rate the previous step's forecast held */
     double forecast_variance;  /* rad^2, the held sample's error in the reported forecast */
     double output_x[6];        /* the last output (Estimator.output) */
@@ -176,6 +178,11 @@ bool est_estimator_saturated(const EstEstimator *estimator, const double u[3]);
 /* Estimator.rate_error_variance (rad^2 per axis) of a step dt (s) with the sample u. */
 double est_estimator_rate_error_variance(const EstEstimator *estimator, const double u[3],
                                          double dt, bool saturated);
+
+/* Estimator.interpolation_variance (rad^2 per axis) the previous step's interpolation
+ * leaves, with the new sample u held over dt (s). */
+double est_estimator_interpolation_variance(const EstEstimator *estimator, const double u[3],
+                                            double dt);
 
 /* Estimator.forecast_variance (rad^2 per axis) of a step dt (s) with the sample u. */
 double est_estimator_forecast_variance(const EstEstimator *estimator, const double u[3],
