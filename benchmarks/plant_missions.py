@@ -1,0 +1,61 @@
+"""Accuracy and consistency on the plant missions: the figures of issue 10's plant targets.
+
+``python -m benchmarks.plant_missions [--filters ekf,ukf,enkf] [--seeds 20] [--set NAME=VALUE]``
+simulates scenarios 1-3 (``plant.simulate``, their full durations, seeds
+0..N-1) and runs the library (``run_batch``, the FMU's own code) on each with
+the defaults. Printed per filter and scenario, scored after the first 5 s:
+the attitude RMSE (the angle of the rotation between estimate and truth,
+deg, root of the mean over runs of each run's mean square), the
+run-averaged NEES of the six states, and the fraction of Euler angle errors
+inside their reported 3 sigma.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ast
+
+import numpy as np
+
+from estimator import EstimatorParams, run_batch
+from estimator.metrics import attitude_error_angle, euler_error
+from plant import SCENARIOS, PlantConfig, simulate
+
+SCORED_AFTER = 5.0  # s
+
+
+def score(params: EstimatorParams, record) -> tuple[float, float, float]:
+    """One run's mean square attitude error (deg^2), mean NEES(6), fraction inside 3 sigma."""
+    result = run_batch(params, record.time, record.gyro, record.acc, record.mag,
+                       keep_covariance=True)
+    m = record.time > SCORED_AFTER
+    angle = np.degrees(attitude_error_angle(result.x[m], record.euler[m]))
+    euler = euler_error(result.x[m, :3], record.euler[m])
+    error = np.hstack([euler, result.x[m, 3:] - record.bias[m]])
+    nees = np.einsum("ni,nij,nj->n", error, np.linalg.inv(result.P[m]), error)
+    inside = np.abs(euler) <= 3.0 * result.std[m, :3]
+    return float(np.mean(angle**2)), float(np.mean(nees)), float(np.mean(inside))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--filters", default="ekf,ukf,enkf")
+    parser.add_argument("--seeds", type=int, default=20)
+    parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                        help="override one parameter for every run (Python literal)")
+    args = parser.parse_args()
+    changes = {name: ast.literal_eval(value)
+               for name, _, value in (item.partition("=") for item in args.set)}
+    records = {(s, k): simulate(PlantConfig(scenario=s, seed=k), SCENARIOS[s].duration)
+               for s in (1, 2, 3) for k in range(args.seeds)}
+    for name in args.filters.split(","):
+        for s in (1, 2, 3):
+            runs = [score(EstimatorParams(filter=name, seed=k, **changes), records[(s, k)])
+                    for k in range(args.seeds)]
+            square, nees, inside = np.mean(runs, axis=0)
+            print(f"{name:5s} scenario {s}: RMSE {np.sqrt(square):.3f} deg, NEES(6) {nees:.1f}, "
+                  f"{100 * inside:.1f} % inside 3 sigma", flush=True)
+
+
+if __name__ == "__main__":
+    main()
