@@ -18,7 +18,7 @@ import ast
 import numpy as np
 
 from estimator import EstimatorParams, run_batch
-from estimator.metrics import attitude_error_angle, euler_error
+from estimator.metrics import attitude_error_angle, nees, state_error
 from plant import SCENARIOS, PlantConfig, simulate
 
 SCORED_AFTER = 5.0  # s
@@ -30,11 +30,10 @@ def score(params: EstimatorParams, record) -> tuple[float, float, float]:
                        keep_covariance=True)
     m = record.time > SCORED_AFTER
     angle = np.degrees(attitude_error_angle(result.x[m], record.euler[m]))
-    euler = euler_error(result.x[m, :3], record.euler[m])
-    error = np.hstack([euler, result.x[m, 3:] - record.bias[m]])
-    nees = np.einsum("ni,nij,nj->n", error, np.linalg.inv(result.P[m]), error)
-    inside = np.abs(euler) <= 3.0 * result.std[m, :3]
-    return float(np.mean(angle**2)), float(np.mean(nees)), float(np.mean(inside))
+    error = state_error(result.x[m], np.hstack([record.euler[m], record.bias[m]]))
+    inside = np.abs(error[:, :3]) <= 3.0 * result.std[m, :3]
+    return (float(np.mean(angle**2)), float(np.mean(nees(error, result.P[m]))),
+            float(np.mean(inside)))
 
 
 def main() -> None:

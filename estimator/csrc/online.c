@@ -40,6 +40,14 @@ static double norm3(const double v[3])
     return sqrt(dot3(v, v));
 }
 
+/* min(variance, UNKNOWN_ROTATION_VARIANCE), the variance of a rotation known not at all:
+ * a NaN variance stays NaN, as with Python's min. */
+static double at_most_unknown(double variance)
+{
+    double unknown = pow(PI, 2.0) / 3.0;
+    return unknown < variance ? unknown : variance;
+}
+
 /* float(np.max(np.abs(v))) of a 3-vector: NaN if any entry is NaN. */
 static double max_abs3(const double v[3])
 {
@@ -454,7 +462,7 @@ double est_estimator_rate_error_variance(const EstEstimator *estimator, const do
                                          double dt, bool saturated)
 {
     const EstEstimatorParams *p = &estimator->params;
-    double x[6], rate[3], variance, unknown = pow(PI, 2.0) / 3.0; /* UNKNOWN_ROTATION_VARIANCE */
+    double x[6], rate[3], variance;
     int i;
     est_estimator_mean(estimator, x);
     for (i = 0; i < 3; i++) {
@@ -464,7 +472,7 @@ double est_estimator_rate_error_variance(const EstEstimator *estimator, const do
     if (saturated) {
         variance += pow(p->gyro_range * dt, 2.0);
     }
-    return unknown < variance ? unknown : variance; /* min(variance, ...): NaN stays */
+    return at_most_unknown(variance);
 }
 
 double est_estimator_forecast_variance(const EstEstimator *estimator, const double u[3],
@@ -472,7 +480,6 @@ double est_estimator_forecast_variance(const EstEstimator *estimator, const doub
 {
     const EstEstimatorState *s = &estimator->state;
     double difference[3], change, horizon, variance;
-    double unknown = pow(PI, 2.0) / 3.0; /* UNKNOWN_ROTATION_VARIANCE */
     int i;
     if (!s->have_previous) {
         return 0.0;
@@ -483,7 +490,7 @@ double est_estimator_forecast_variance(const EstEstimator *estimator, const doub
     change = norm3(difference) / s->previous_dt;
     horizon = dt + estimator->params.sensor_delay;
     variance = pow(change * horizon * horizon / 2.0, 2.0);
-    return unknown < variance ? unknown : variance; /* min(variance, ...): NaN stays */
+    return at_most_unknown(variance);
 }
 
 double est_estimator_interpolation_variance(const EstEstimator *estimator, const double u[3],
@@ -521,9 +528,7 @@ static int predict(EstEstimator *e, const double u[3], double dt, bool correct_p
     }
     variance = est_estimator_rate_error_variance(e, u, dt, saturated);
     if (rotation_or_null != NULL) {
-        double unknown = pow(PI, 2.0) / 3.0; /* UNKNOWN_ROTATION_VARIANCE */
-        variance += est_estimator_interpolation_variance(e, u, dt);
-        variance = unknown < variance ? unknown : variance; /* min(variance, ...) */
+        variance = at_most_unknown(variance + est_estimator_interpolation_variance(e, u, dt));
     }
     code = filter_predict(e, u, dt, rotation_or_null, variance);
     if (code != EST_OK) {
