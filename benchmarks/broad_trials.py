@@ -8,7 +8,8 @@ on the same samples. Prints BROAD's total / inclination / heading RMSE (deg)
 per trial, the ratio to VQF, and the fraction of roll and pitch errors inside
 their reported 3 sigma. ``--ablation`` repeats the CDEKF with each supervision
 mechanism off in turn; ``--replay-defaults`` runs with what ``attitude-fmu
-replay FILE`` uses instead (every default, the field from the data);
+replay FILE`` uses instead (every default but ``cosim.noise.replay_parameters``:
+the field and the vehicle's acceleration from the data, a real gyro's drift);
 ``--set NAME=VALUE`` (repeatable) changes one parameter of every run.
 """
 
@@ -21,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from cosim.noise import replay_parameters
 from cosim.recorded import broad_errors, quaternion_to_euler, read
 from estimator import EstimatorParams, run_batch
 from estimator.metrics import euler_error
@@ -82,15 +84,15 @@ def main() -> int:
     parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                         help="override one parameter for every run (Python literal)")
     args = parser.parse_args()
-    base = {"mag_ref_from_data": True} if args.replay_defaults else dict(SENSOR)
-    for item in args.set:
-        name, _, value = item.partition("=")
-        base[name] = ast.literal_eval(value)
+    changed = {name: ast.literal_eval(value)
+               for name, _, value in (item.partition("=") for item in args.set)}
     files = sorted(BROAD.glob("*.hdf5"))
     if not files:
         print(f"no BROAD trials in {BROAD}")
         return 2
     recordings = [read(f) for f in files]
+    bases = [{**(replay_parameters(r) if args.replay_defaults else SENSOR), **changed}
+             for r in recordings]
     vqf = [vqf_total(r) for r in recordings]
     runs = {name: {"filter": name} for name in args.filters.split(",")}
     if args.ablation:
@@ -98,10 +100,9 @@ def main() -> int:
                      for label, changes in ABLATION.items()})
     print(f"VQF: {' '.join(f'{v:.2f}' for v in vqf)}  mean {np.mean(vqf):.2f} deg")
     for label, changes in runs.items():
-        params = EstimatorParams(**{**base, **changes})
         totals, ratios = [], []
-        for f, recording, v in zip(files, recordings, vqf, strict=True):
-            errors, inside = score(params, recording)
+        for f, recording, v, base in zip(files, recordings, vqf, bases, strict=True):
+            errors, inside = score(EstimatorParams(**{**base, **changes}), recording)
             totals.append(errors["total"])
             ratios.append(errors["total"] / v)
             print(f"{label:32s} {f.name[:2]}  total {errors['total']:5.2f}  inclination "

@@ -6,8 +6,9 @@ Run from the repository root::
     python -m benchmarks.px4_logs FLIGHT.ulg ...
 
 The CDEKF, CDUKF and CDEnKF run through AttitudeEstimator.fmu with the
-project defaults and the field from the data (``mag_ref_from_data``), exactly
-as ``attitude-fmu replay`` runs them. VQF (``cosim.peers.run_vqf``, the
+project defaults and ``cosim.noise.replay_parameters`` (the field and the
+vehicle's acceleration from the data, a real gyro's drift), exactly as
+``attitude-fmu replay`` runs them. VQF (``cosim.peers.run_vqf``, the
 project's settings) gets the same samples: the magnetometer as [0, 0, 0]
 where ``mag_valid`` is false (VQF skips such samples) and one sample period,
 the median IMU step (VQF takes no per-sample step, so a hole in the log is
@@ -27,6 +28,7 @@ import numpy as np
 from cosim import peers
 from cosim.fmu import exit_process
 from cosim.master import ensure_fmus
+from cosim.noise import replay_parameters
 from cosim.px4 import autopilot_differences
 from cosim.recorded import quaternion_to_euler, read, replay
 from estimator import FILTERS
@@ -41,8 +43,8 @@ def differences(path: Path, estimator_fmu: Path) -> dict[str, dict[str, float]]:
     scored = recording.scored & (recording.time - recording.time[0] >= WARMUP)
     found = {}
     for number, name in enumerate(FILTERS, start=1):
-        estimate = replay(recording, estimator_fmu, {"filter": number, "mag_ref_from_data": True},
-                          f"px4_{name}")
+        estimate = replay(recording, estimator_fmu,
+                          {"filter": number, **replay_parameters(recording)}, f"px4_{name}")
         found[name] = autopilot_differences(estimate.x[:, :3], recording.quaternion, scored)
     gyro, acc, mag = np.split(recording.sensors, 3, axis=1)
     mag = np.where(recording.mag_valid[:, None], mag, 0.0)

@@ -249,7 +249,7 @@ def _run(args: argparse.Namespace) -> None:
 def _replay(args: argparse.Namespace) -> None:
     import numpy as np
 
-    from .noise import noise_parameters
+    from .noise import noise_parameters, replay_parameters
     from .recorded import TRUTH, gaps, read, replay, write_replay_csv
 
     recording = read(args.file, mag_instance=args.mag_instance)
@@ -258,8 +258,12 @@ def _replay(args: argparse.Namespace) -> None:
         print(f"{recording.name}: {note}")
     if args.start or args.stop:
         recording = recording.slice(args.start, args.stop or np.inf)
-    parameters: dict[str, Any] = {"mag_ref_from_data": args.mag_ref is None}
+    parameters = replay_parameters(recording)
+    print(f"{recording.name}: from the data: acc_motion_std={parameters['acc_motion_std']:.3g} "
+          f"m/s2; for a real gyro: gyro_bias_drift={parameters['gyro_bias_drift']:g} "
+          "rad/s2/sqrt(Hz) (--set changes either)")
     if args.mag_ref is not None:
+        parameters["mag_ref_from_data"] = False
         parameters.update(zip(("mag_ref_x", "mag_ref_y", "mag_ref_z"), args.mag_ref,
                               strict=True))
     if args.noise_from_data:

@@ -24,8 +24,10 @@ Data sets:
   when absent), scored over their ``movement`` samples with finite truth.
   The data are fixed, so each trial is run once (CDEnKF seed ``--seed``);
   ``--duration`` also shortens them, to a window starting ``BROAD_REST`` = 5 s
-  before the first ``movement`` sample. Our filters take the field from the
-  data (``mag_ref_from_data``); the ``ahrs`` EKF the dip of the first second.
+  before the first ``movement`` sample. Our filters run as ``attitude-fmu
+  replay`` runs them (``cosim.noise.replay_parameters``: the field and the
+  vehicle's acceleration from the data, a real gyro's drift); the ``ahrs``
+  EKF takes the dip of the first second.
 
 Timing alignment: the FMU's row ``i`` is its estimate at ``time[i]`` given
 the samples before ``i``. The peers' row ``i`` is their estimate after
@@ -100,6 +102,7 @@ class Job:
 
 def _load(job: Job):
     """(Recording, true euler (N,3) or None, true bias (N,3) or None, FMU parameters, mag_ref)."""
+    from cosim.noise import replay_parameters
     from cosim.recorded import Recording, read
 
     if job.path is None:
@@ -123,7 +126,7 @@ def _load(job: Job):
         start = recording.time[np.argmax(recording.scored)] - recording.time[0]
         start = max(0.0, start - BROAD_REST)
         recording = recording.slice(start, start + job.duration)
-    return recording, recording.true_euler, None, {"mag_ref_from_data": True}, None
+    return recording, recording.true_euler, None, replay_parameters(recording), None
 
 
 def _score(recording, euler_true, bias_true, euler, bias, std=None) -> dict[str, float]:

@@ -1,8 +1,8 @@
-"""Noise parameters from a stationary stretch of a recording.
+"""Noise parameters from a recording: its stationary start, and what replay assumes of it.
 
 At rest the gyro measures its bias plus white noise, the accelerometer
 gravity plus noise, the magnetometer the field plus noise. Over the first
-``seconds`` of a recording (the device must not move):
+``seconds`` of a recording (the device must not move), ``noise_parameters``:
 
 - ``gyro_noise_density`` = per-sample sigma * sqrt(dt) (rad/s/sqrt(Hz)), the
   sigma averaged over the three axes (PROBLEM.md: per-sample sigma =
@@ -10,10 +10,24 @@ gravity plus noise, the magnetometer the field plus noise. Over the first
 - ``bias0_x/y/z`` = mean gyro sample (rad/s);
 - ``acc_noise_std``, ``mag_noise_std`` = per-sample sigma averaged over the axes.
 
-``gyro_bias_drift`` is not observable in a few seconds and keeps its default.
+``gyro_bias_drift`` is not observable in a few seconds.
+
+``replay_parameters`` is what ``attitude-fmu replay`` takes from any recording
+(moving or not) instead of the FMU's defaults, which describe the simulated
+sensor of ``PROBLEM.md``:
+
+- the field from the data (``mag_ref_from_data``);
+- ``acc_motion_std``, the vehicle's acceleration (``motion_std``): the FMU's
+  default 0 assumes nothing of the vehicle, but the whole recording shows how
+  much it accelerates. On BROAD's hand-held trials it lengthens the
+  accelerometer low-pass while the bias is still uncertain (trial 30,
+  inclination 2.7 -> 1.7 deg, ``docs/accuracy.md``);
+- ``gyro_bias_drift`` = ``REAL_GYRO_BIAS_DRIFT``.
 """
 
 from __future__ import annotations
+
+from typing import Any
 
 import numpy as np
 
@@ -23,6 +37,14 @@ from .recorded import Recording, RecordingError
 FLOOR = {"gyro": 1e-6, "acc": 1e-4, "mag": 1e-3}
 #: m/s^2; a larger accelerometer spread means the device was moving.
 MOVING = 0.5
+REAL_GYRO_BIAS_DRIFT = 1e-4
+"""rad/s^2/sqrt(Hz): the bias random walk replay assumes of a real MEMS gyro.
+
+Ten times the simulated sensor's figure (``PROBLEM.md``: 1e-6 rad/s per sample
+at 100 Hz): a real gyro's bias also follows its temperature. It is the figure
+issue 10 gives BROAD's sensor; PX4's EKF2 assumes 1e-3
+(``EKF2_GYR_B_NOISE``). With the simulated figure, BROAD trial 27 (a vibrating
+phone) had only 56 % of its roll and pitch errors inside 3 sigma."""
 
 
 def noise_parameters(recording: Recording, seconds: float) -> dict[str, float]:
@@ -46,3 +68,25 @@ def noise_parameters(recording: Recording, seconds: float) -> dict[str, float]:
         "mag_noise_std": max(mag.std(axis=0, ddof=1).mean(), FLOOR["mag"]),
         **{f"bias0_{axis}": float(b) for axis, b in zip("xyz", bias, strict=True)},
     }
+
+
+def motion_std(recording: Recording) -> float:
+    """The vehicle's acceleration along the specific force, one-sample sigma (m/s^2).
+
+    The root mean square, over the valid finite accelerometer samples, of the
+    force's norm about its median: an acceleration ``a`` changes the norm by
+    its component along the force, ``|g + a| - |g| ~ a . n``, whatever the
+    attitude. The median stands for ``g`` (the sensor's scale error
+    included). 0 with fewer than two such samples.
+    """
+    norm = np.linalg.norm(recording.sensors[:, 3:6], axis=1)
+    norm = norm[recording.acc_valid & np.isfinite(norm)]
+    if len(norm) < 2:
+        return 0.0
+    return float(np.sqrt(np.mean((norm - np.median(norm)) ** 2)))
+
+
+def replay_parameters(recording: Recording) -> dict[str, Any]:
+    """The FMU parameters ``attitude-fmu replay`` sets from ``recording`` (module docstring)."""
+    return {"mag_ref_from_data": True, "acc_motion_std": motion_std(recording),
+            "gyro_bias_drift": REAL_GYRO_BIAS_DRIFT}
