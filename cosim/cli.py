@@ -249,7 +249,7 @@ def _run(args: argparse.Namespace) -> None:
 def _replay(args: argparse.Namespace) -> None:
     import numpy as np
 
-    from .noise import noise_parameters, replay_parameters
+    from .noise import REAL_SENSOR, noise_parameters, replay_parameters
     from .recorded import TRUTH, gaps, read, replay, write_replay_csv
 
     recording = read(args.file, mag_instance=args.mag_instance)
@@ -260,8 +260,8 @@ def _replay(args: argparse.Namespace) -> None:
         recording = recording.slice(args.start, args.stop or np.inf)
     parameters = replay_parameters(recording)
     print(f"{recording.name}: from the data: acc_motion_std={parameters['acc_motion_std']:.3g} "
-          f"m/s2; for a real gyro: gyro_bias_drift={parameters['gyro_bias_drift']:g} "
-          "rad/s2/sqrt(Hz) (--set changes either)")
+          f"m/s2; for a real sensor: " + ", ".join(f"{k}={v:.3g}" for k, v in REAL_SENSOR.items())
+          + " (--set changes any)")
     if args.mag_ref is not None:
         parameters["mag_ref_from_data"] = False
         parameters.update(zip(("mag_ref_x", "mag_ref_y", "mag_ref_z"), args.mag_ref,

@@ -22,11 +22,12 @@ sensor of ``PROBLEM.md``:
   much it accelerates. On BROAD's hand-held trials it lengthens the
   accelerometer low-pass while the bias is still uncertain (trial 30,
   inclination 2.7 -> 1.7 deg, ``docs/accuracy.md``);
-- ``gyro_bias_drift`` = ``REAL_GYRO_BIAS_DRIFT``.
+- ``gyro_bias_drift`` and ``mag_field_error`` of a real sensor, ``REAL_SENSOR``.
 """
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -37,14 +38,25 @@ from .recorded import Recording, RecordingError
 FLOOR = {"gyro": 1e-6, "acc": 1e-4, "mag": 1e-3}
 #: m/s^2; a larger accelerometer spread means the device was moving.
 MOVING = 0.5
-REAL_GYRO_BIAS_DRIFT = 1e-4
-"""rad/s^2/sqrt(Hz): the bias random walk replay assumes of a real MEMS gyro.
+REAL_SENSOR = {"gyro_bias_drift": 1e-4, "mag_field_error": math.radians(1.5)}
+"""What replay assumes of a real IMU where the FMU's defaults describe the simulated one.
 
-Ten times the simulated sensor's figure (``PROBLEM.md``: 1e-6 rad/s per sample
-at 100 Hz): a real gyro's bias also follows its temperature. It is the figure
-issue 10 gives BROAD's sensor; PX4's EKF2 assumes 1e-3
-(``EKF2_GYR_B_NOISE``). With the simulated figure, BROAD trial 27 (a vibrating
-phone) had only 56 % of its roll and pitch errors inside 3 sigma."""
+- ``gyro_bias_drift`` (rad/s^2/sqrt(Hz)): ten times the simulated sensor's
+  figure (``PROBLEM.md``: 1e-6 rad/s per sample at 100 Hz), because a real
+  gyro's bias also follows its temperature. It is the figure issue 10 gives
+  BROAD's sensor; PX4's EKF2 assumes 1e-3 (``EKF2_GYR_B_NOISE``). With the
+  simulated figure, BROAD trial 27 (a vibrating phone) had only 56 % of its
+  roll and pitch errors inside 3 sigma.
+- ``mag_field_error`` (rad): the simulated field is exact, a real one is not
+  (the magnetometer's calibration residuals, a room's inhomogeneous field).
+  Measured with BROAD's optical truth on the slow trials (10, 15, 18), with
+  the field norm within 5 % of its rest value: the field's dip in ground
+  axes varies by 1.5 deg (standard deviation) more while the sensor moves
+  than at rest, and its mean moves by 1.2-1.9 deg.
+  (Not the FMU default: on the simulated aggressive mission, where the
+  exact field is the best tilt information left, 1.5 deg costs 0.52 -> 3.4
+  deg.)
+"""
 
 
 def noise_parameters(recording: Recording, seconds: float) -> dict[str, float]:
@@ -88,5 +100,4 @@ def motion_std(recording: Recording) -> float:
 
 def replay_parameters(recording: Recording) -> dict[str, Any]:
     """The FMU parameters ``attitude-fmu replay`` sets from ``recording`` (module docstring)."""
-    return {"mag_ref_from_data": True, "acc_motion_std": motion_std(recording),
-            "gyro_bias_drift": REAL_GYRO_BIAS_DRIFT}
+    return {"mag_ref_from_data": True, "acc_motion_std": motion_std(recording), **REAL_SENSOR}

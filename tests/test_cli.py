@@ -81,9 +81,11 @@ def test_replay_of_a_csv_recording_with_truth(fmu_dir, tmp_path):
               "true_phi", "true_theta", "true_psi"]
     table = np.column_stack([truth.time, truth.gyro, truth.acc, truth.mag, truth.euler])
     np.savetxt(path, table, delimiter=",", header=",".join(header), comments="")
+    # The simulated field is exact: replay is told so instead of assuming a real one's error.
     result = cli("replay", path, "--mag-ref", 0, 20, -45, "--out", tmp_path, "--no-plots",
-                 "--fmu-dir", fmu_dir)
+                 "--fmu-dir", fmu_dir, "--set", "mag_field_error=0.00436")
     assert result.returncode == 0, result.stderr
+    assert "for a real sensor: gyro_bias_drift=0.0001, mag_field_error=0.0262" in result.stdout
     total = float(result.stdout.split("RMSE total ")[1].split()[0])
     assert total < 0.5, result.stdout
     assert (tmp_path / "replay_flight.csv").exists()

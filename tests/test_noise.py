@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cosim.noise import REAL_GYRO_BIAS_DRIFT, motion_std, replay_parameters
+from cosim.noise import REAL_SENSOR, motion_std, replay_parameters
 from cosim.recorded import Recording, broad_errors, read
 from estimator import EstimatorParams, run_batch
 
@@ -54,8 +54,7 @@ def test_motion_leaves_out_invalid_and_non_finite_samples():
 def test_replay_parameters_are_valid_estimator_parameters():
     acc = np.tile([0.0, 0.0, G], (100, 1))
     found = replay_parameters(recording(acc))
-    assert found == {"mag_ref_from_data": True, "acc_motion_std": 0.0,
-                     "gyro_bias_drift": REAL_GYRO_BIAS_DRIFT}
+    assert found == {"mag_ref_from_data": True, "acc_motion_std": 0.0, **REAL_SENSOR}
     EstimatorParams(**found)
 
 
