@@ -130,6 +130,7 @@ class MagnetometerRecord(ctypes.Structure):
                 ("candidate_norm", c_double), ("candidate_dip", c_double),
                 ("candidate_direction", _V3), ("candidate_time", c_double),
                 ("norm_deviation", c_double), ("field_variance", c_double),
+                ("dip_deviation", c_double), ("dip_variance", c_double),
                 ("gate", GateRecord)]
 
 
@@ -183,6 +184,7 @@ SIGNATURES: dict[str, tuple[list[Any], Any]] = {
                                        _INT], c_bool),
     "est_accelerometer_disagrees": ([_PARAMS, _ACC, _DOUBLES, _DOUBLES, _DOUBLES, _BOOL,
                                      _DOUBLES], c_int),
+    "est_accelerometer_direction_variance": ([_PARAMS, _ACC], c_double),
     "est_accelerometer_gate": ([_PARAMS, _ACC, c_double, c_double], DecisionRecord),
     "est_accelerometer_restart": ([_ACC], None),
     "est_accelerometer_advance": ([_ACC, _DOUBLES, _DOUBLES, c_double], None),
@@ -191,7 +193,7 @@ SIGNATURES: dict[str, tuple[list[Any], Any]] = {
     "est_magnetometer_restart": ([_MAG], None),
     "est_magnetometer_set_reference": ([_MAG, _DOUBLES], None),
     "est_magnetometer_measurement": ([_PARAMS, _MAG, _DOUBLES, c_double, _DOUBLES, _DOUBLES,
-                                      _MEAS, _INT], c_bool),
+                                      _DOUBLES, c_double, _MEAS, _INT], c_bool),
     "est_magnetometer_gate": ([_PARAMS, _MAG, c_double, c_double], DecisionRecord),
     "est_rest_init": ([_REST], None),
     "est_rest_measurement": ([_PARAMS, _REST, _DOUBLES, _DOUBLES, c_double, _DOUBLES, _MEAS,
@@ -409,6 +411,11 @@ class CompiledAccelerometerSupervisor(_Compiled):
         compiled.check(code, "accelerometer disagrees")
         return bool(result.value), nis.value
 
+    def direction_variance(self) -> float:
+        """What the vehicle's acceleration turns the filtered force by (rad^2 per axis)."""
+        return self._lib.est_accelerometer_direction_variance(ctypes.byref(self._params),
+                                                              ctypes.byref(self._record))
+
     def disagrees(self, acc: np.ndarray, estimate: AttitudeFilter) -> bool:
         """Whether the raw sample's direction is off the estimate by more than ``acc_gate``."""
         return self.disagreement(acc, estimate)[0]
@@ -458,16 +465,22 @@ class CompiledMagnetometerSupervisor(_Compiled):
                                                  compiled.pointer(_vector(m_g)))
 
     def measurement(self, mag: np.ndarray, dt: float, estimate: AttitudeFilter,
-                    rate: np.ndarray) -> tuple[FieldDirection | Heading | None, Status]:
+                    rate: np.ndarray, gravity: np.ndarray | None = None,
+                    gravity_variance: float = 0.0
+                    ) -> tuple[FieldDirection | Heading | None, Status]:
         """The field measurement of ``mag`` (uT, body axes) over ``dt`` (s), or None.
 
-        ``rate`` is the bias-corrected angular rate (rad/s).
+        ``rate`` is the bias-corrected angular rate (rad/s); ``gravity`` the
+        filtered specific force's unit direction (body axes), None without one;
+        ``gravity_variance`` (rad^2) what the acceleration turns it by.
         """
         mag, rate, x = _vector(mag), _vector(rate), _Estimate(estimate).x
+        up = None if gravity is None else compiled.pointer(_vector(gravity))
         out, status = compiled.MeasurementRecord(), c_int()
         have = self._lib.est_magnetometer_measurement(
             ctypes.byref(self._params), ctypes.byref(self._record), compiled.pointer(mag), dt,
-            compiled.pointer(x), compiled.pointer(rate), ctypes.byref(out), ctypes.byref(status))
+            compiled.pointer(x), compiled.pointer(rate), up, gravity_variance,
+            ctypes.byref(out), ctypes.byref(status))
         measurement = measurement_from_record(out) if have else None
         return measurement, Status(status.value)
 

@@ -74,7 +74,7 @@ UNKNOWN_ROTATION_VARIANCE = math.pi**2 / 3.0
 #: Fraction of ``gyro_range`` from which a gyro component counts as saturated.
 SATURATION = 0.99
 #: Version of the ``get_state`` layout.
-STATE_VERSION = 4
+STATE_VERSION = 5
 
 
 @dataclass(frozen=True)
@@ -317,9 +317,13 @@ class Estimator:
         """
         nis, status = 0.0, Status(0)
         acc_disagrees = mag_disagrees = False
+        gravity, gravity_variance = None, 0.0  # the filtered force's direction: the dip witness
         if acc is not None:
             measurement, acc_status = self.accelerometer.measurement(acc, dt, self.filter)
             status |= acc_status
+            if measurement is not None:
+                gravity = measurement.y / np.linalg.norm(measurement.y)
+                gravity_variance = self.accelerometer.direction_variance()
             acc_disagrees = self.accelerometer.disagrees(acc, self.filter)
             if measurement is not None:
                 _, used, bits = self._apply(measurement, self.accelerometer, dt)
@@ -331,7 +335,8 @@ class Estimator:
             else:
                 rate = u - self.filter.mean[3:]
                 measurement, mag_status = self.magnetometer.measurement(mag, dt, self.filter,
-                                                                        rate)
+                                                                        rate, gravity,
+                                                                        gravity_variance)
                 status |= mag_status
                 mag_disagrees = bool(mag_status & Status.MAG_DISTURBED)
                 if measurement is not None:

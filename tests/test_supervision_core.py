@@ -267,6 +267,11 @@ class AccelerometerTee(Tee):
         self._check()
         return n
 
+    def direction_variance(self):
+        n, c = self.numpy.direction_variance(), self.twin.direction_variance()
+        agree("accelerometer.direction_variance", c, n)
+        return n
+
     def disagrees(self, acc, estimate):
         self.log.call(OP_ACC_DISAGREES, v1=acc, estimate=estimate)
         nis = (numpy_disagreement_nis(self.params, self.numpy.state, acc, estimate)
@@ -305,10 +310,11 @@ class AccelerometerTee(Tee):
 class MagnetometerTee(Tee):
     name = "magnetometer"
 
-    def measurement(self, mag, dt, estimate, rate):
-        self.log.call(OP_MAG_MEASUREMENT, v1=mag, dt=dt, estimate=estimate, rate=rate)
-        n = self.numpy.measurement(mag, dt, estimate, rate)
-        c = self.twin.measurement(mag, dt, estimate, rate)
+    def measurement(self, mag, dt, estimate, rate, gravity=None, gravity_variance=0.0):
+        self.log.call(OP_MAG_MEASUREMENT, v1=mag, v2=gravity, flags=(gravity is not None,),
+                      dt=dt, nis=gravity_variance, estimate=estimate, rate=rate)
+        n = self.numpy.measurement(mag, dt, estimate, rate, gravity, gravity_variance)
+        c = self.twin.measurement(mag, dt, estimate, rate, gravity, gravity_variance)
         assert int(c[1]) == int(n[1]), ("magnetometer status", Status(c[1]), Status(n[1]))
         agree_measurement("magnetometer.measurement", c[0], n[0])
         self.log.result(n[0] is not None, n[1], n[0])
@@ -856,6 +862,7 @@ def test_header_constants_are_the_python_ones():
         "EST_MAG_REJECTION_INFLATION": magnetometer.REJECTION_INFLATION,
         "EST_MAG_NORM_LOWPASS_TIME": magnetometer.NORM_LOWPASS_TIME,
         "EST_MAG_FIELD_ERROR_TIME": magnetometer.FIELD_ERROR_TIME,
+        "EST_MAG_DIP_AXIS_MIN": magnetometer.DIP_AXIS_MIN,
         "EST_REST_LOWPASS_TIME": rest.LOWPASS_TIME,
         "EST_PLAUSIBLE_ACC": recovery.PLAUSIBLE_ACC,
         "EST_PLAUSIBLE_FIELD": recovery.PLAUSIBLE_FIELD,

@@ -357,9 +357,9 @@ static int update(EstEstimator *e, const double u[3], const double *acc, const d
 {
     const EstSupervisionParams *sp = &e->params.supervision;
     EstMeasurement m;
-    double x[6], P[36], used, field_norm;
-    bool acc_disagrees = false, mag_disagrees = false;
-    int status = 0, code, sensor_status, gate_bits, realigned;
+    double x[6], P[36], used, field_norm, gravity[3], gravity_variance = 0.0;
+    bool acc_disagrees = false, mag_disagrees = false, have_gravity = false;
+    int status = 0, code, sensor_status, gate_bits, realigned, i;
     *nis = 0.0;
     *bits = 0;
     if (acc != NULL) {
@@ -378,6 +378,12 @@ static int update(EstEstimator *e, const double u[3], const double *acc, const d
         }
         if (have) {
             bool above;
+            double length = norm3(m.y); /* the filtered force's direction: the dip witness */
+            for (i = 0; i < 3; i++) {
+                gravity[i] = m.y[i] / length;
+            }
+            have_gravity = true;
+            gravity_variance = est_accelerometer_direction_variance(sp, &e->accelerometer);
             code = apply(e, &m, true, dt, &above, &used, &gate_bits);
             if (code != EST_OK) {
                 return code;
@@ -393,7 +399,6 @@ static int update(EstEstimator *e, const double u[3], const double *acc, const d
         } else {
             double rate[3];
             bool have;
-            int i;
             code = est_estimator_mean(e, x);
             if (code != EST_OK) {
                 return code;
@@ -401,8 +406,9 @@ static int update(EstEstimator *e, const double u[3], const double *acc, const d
             for (i = 0; i < 3; i++) {
                 rate[i] = u[i] - x[3 + i];
             }
-            have = est_magnetometer_measurement(sp, &e->magnetometer, mag, dt, x, rate, &m,
-                                                &sensor_status);
+            have = est_magnetometer_measurement(sp, &e->magnetometer, mag, dt, x, rate,
+                                                have_gravity ? gravity : NULL,
+                                                gravity_variance, &m, &sensor_status);
             status |= sensor_status;
             mag_disagrees = (sensor_status & EST_STATUS_MAG_DISTURBED) != 0;
             if (have) {

@@ -56,7 +56,7 @@
 #define EST_SINGULARITY_MARGIN (5.0 * (3.141592653589793 / 180.0)) /* rad, math.radians(5.0) */
 #define EST_SCALE_ERROR_TIME 0.5 /* s, SCALE_ERROR_TIME */
 #define EST_SATURATION 0.99      /* 1, SATURATION: fraction of gyro_range */
-#define EST_STATE_VERSION 4      /* STATE_VERSION of the get_state layout */
+#define EST_STATE_VERSION 5      /* STATE_VERSION of the get_state layout */
 
 /* The EstimatorParams fields the estimator reads (estimator/params.py; units as there). */
 typedef struct {

@@ -440,6 +440,13 @@ bool est_accelerometer_measurement(const EstSupervisionParams *params,
     return true;
 }
 
+/* AccelerometerSupervisor.direction_variance */
+double est_accelerometer_direction_variance(const EstSupervisionParams *params,
+                                            const EstAccelerometerState *state)
+{
+    return state->across_variance / pow(params->g, 2.0);
+}
+
 /* AccelerometerSupervisor.disagrees */
 int est_accelerometer_disagrees(const EstSupervisionParams *params,
                                 const EstAccelerometerState *state, const double acc[3],
@@ -594,6 +601,42 @@ static double mag_field_error_variance(const EstSupervisionParams *p, EstMagneto
     return py_max(pow(p->mag_field_error, 2.0), 2.0 * s->field_variance);
 }
 
+/* MagnetometerSupervisor._dip_error_variance: gravity NULL holds it; 0 with the dip test off. */
+static double mag_dip_error_variance(const EstSupervisionParams *p, EstMagnetometerState *s,
+                                     const double direction[3], const double *gravity,
+                                     double gravity_variance, double dt)
+{
+    double noise, keep;
+    if (p->mag_dip_tolerance <= 0.0) {
+        return 0.0;
+    }
+    if (gravity != NULL) {
+        double deviation = dip_below(direction, gravity) - s->reference.test_dip;
+        s->dip_deviation = est_average_step(s->dip_deviation, deviation,
+                                            EST_MAG_NORM_LOWPASS_TIME, dt);
+        s->dip_variance = est_average_step(s->dip_variance, pow(s->dip_deviation, 2.0),
+                                           EST_MAG_FIELD_ERROR_TIME, dt);
+    }
+    noise = pow(p->mag_noise_std / s->reference.norm, 2.0) + pow(p->acc_noise_std / p->g, 2.0);
+    keep = exp(-dt / EST_MAG_NORM_LOWPASS_TIME);
+    return 2.0 * py_max(0.0, s->dip_variance - noise * (1.0 - keep) / (1.0 + keep)
+                                 - gravity_variance);
+}
+
+/* magnetometer._dip_axis: unit normal to `direction` in its vertical plane (0 if vertical). */
+static void dip_axis(const double direction[3], const double up[3], double out[3])
+{
+    double along = dot3(up, direction), length;
+    int i;
+    for (i = 0; i < 3; i++) {
+        out[i] = up[i] - along * direction[i];
+    }
+    length = sqrt(out[0] * out[0] + out[1] * out[1] + out[2] * out[2]);
+    for (i = 0; i < 3; i++) {
+        out[i] = length > EST_MAG_DIP_AXIS_MIN ? out[i] / length : 0.0;
+    }
+}
+
 /* MagnetometerSupervisor._new_field: returns its status bit. */
 static int mag_new_field(const EstSupervisionParams *p, EstMagnetometerState *s, double norm,
                          double dip, const double direction[3], const double x[6],
@@ -716,13 +759,15 @@ static bool heading_from_direction(const double direction[3], const double up[3]
 /* MagnetometerSupervisor.measurement */
 bool est_magnetometer_measurement(const EstSupervisionParams *params,
                                   EstMagnetometerState *state, const double mag[3], double dt,
-                                  const double x[6], const double rate[3], EstMeasurement *out,
-                                  int *status)
+                                  const double x[6], const double rate[3],
+                                  const double *gravity, double gravity_variance,
+                                  EstMeasurement *out, int *status)
 {
     const EstSupervisionParams *p = params;
     EstMagnetometerState *s = state;
     double norm = norm3(mag), direction[3], d[9], up[3], dip, inflation, noise, variance;
-    int i, bits;
+    double white, field, dip_excess, axis[3];
+    int i, j, bits;
     for (i = 0; i < 3; i++) {
         direction[i] = mag[i] / norm;
     }
@@ -736,9 +781,13 @@ bool est_magnetometer_measurement(const EstSupervisionParams *params,
     if (bits & EST_STATUS_MAG_REJECTED) {
         return false;
     }
+    white = est_white_equivalent(p->mag_correlation_time, dt);
+    field = mag_field_error_variance(p, s, norm, dt);
+    dip_excess = inflation *
+                 py_max(0.0, mag_dip_error_variance(p, s, direction, gravity, gravity_variance,
+                                                    dt) - field) * white;
     noise = pow(p->mag_noise_std / s->reference.norm, 2.0);
-    variance = inflation * (noise + mag_field_error_variance(p, s, norm, dt) *
-                                        est_white_equivalent(p->mag_correlation_time, dt));
+    variance = inflation * (noise + field * white);
     if (p->mag_heading_only) {
         if (!heading_from_direction(direction, up, s->reference.n, variance, out)) {
             *status = bits | EST_STATUS_MAG_REJECTED | EST_STATUS_MAG_NO_REFERENCE;
@@ -747,6 +796,12 @@ bool est_magnetometer_measurement(const EstSupervisionParams *params,
         return true;
     }
     set_measurement(out, EST_FIELD_DIRECTION, 3, direction, variance);
+    dip_axis(direction, up, axis);
+    for (i = 0; i < 3; i++) { /* + dip_excess * np.outer(d, d) */
+        for (j = 0; j < 3; j++) {
+            out->R[i][j] += dip_excess * (axis[i] * axis[j]);
+        }
+    }
     memcpy(out->n, s->reference.n, sizeof out->n);
     return true;
 }

@@ -60,6 +60,7 @@
 #define EST_MAG_REJECTION_INFLATION 4.0 /* 1 [magnetometer.REJECTION_INFLATION] */
 #define EST_MAG_NORM_LOWPASS_TIME 0.5   /* s [magnetometer.NORM_LOWPASS_TIME] */
 #define EST_MAG_FIELD_ERROR_TIME 3.0    /* s [magnetometer.FIELD_ERROR_TIME] */
+#define EST_MAG_DIP_AXIS_MIN 1e-6       /* [magnetometer.DIP_AXIS_MIN] */
 #define EST_REST_LOWPASS_TIME 0.5       /* s [rest.LOWPASS_TIME] */
 #define EST_PLAUSIBLE_ACC 0.1           /* 1 [recovery.PLAUSIBLE_ACC] */
 #define EST_PLAUSIBLE_FIELD 0.1         /* 1 [recovery.PLAUSIBLE_FIELD] */
@@ -145,6 +146,8 @@ typedef struct {
     double candidate_time;         /* s */
     double norm_deviation;         /* relative deviation of the norm, low-passed */
     double field_variance;         /* average of norm_deviation^2 */
+    double dip_deviation;          /* rad, deviation of the dip from the reference's, low-passed */
+    double dip_variance;           /* rad^2, average of dip_deviation^2 */
     EstGateState gate;
 } EstMagnetometerState;
 
@@ -220,6 +223,13 @@ bool est_accelerometer_measurement(const EstSupervisionParams *params,
                                    int *status);
 
 /*
+ * AccelerometerSupervisor.direction_variance: what the vehicle's acceleration
+ * turns the filtered force by (rad^2 per axis), sigma_perp^2 / g^2.
+ */
+double est_accelerometer_direction_variance(const EstSupervisionParams *params,
+                                            const EstAccelerometerState *state);
+
+/*
  * AccelerometerSupervisor.disagrees with the estimate (x, P): *disagrees, and
  * the NIS it tested into *nis (NULL: not wanted; 0 when acc_gate <= 0).
  * Returns EST_OK, or EST_NOT_POSITIVE_DEFINITE when the 3 x 3 S is singular
@@ -258,15 +268,18 @@ void est_magnetometer_set_reference(EstMagnetometerState *state, const double m_
 
 /*
  * MagnetometerSupervisor.measurement: the field measurement of mag (uT, body
- * axes) over dt (s), with the mean x of the estimate and the bias-corrected
- * rate (rad/s). Returns true and fills *out (EST_FIELD_DIRECTION, or
- * EST_HEADING with mag_heading_only) when there is one, false when None
- * (*out untouched then); *status gets the bits either way.
+ * axes) over dt (s), with the mean x of the estimate, the bias-corrected rate
+ * (rad/s), the unit direction of this step's filtered specific force
+ * (body axes; NULL without one) and gravity_variance (rad^2 per axis), what
+ * the vehicle's acceleration turns that direction by. Returns true and fills *out
+ * (EST_FIELD_DIRECTION, or EST_HEADING with mag_heading_only) when there is
+ * one, false when None (*out untouched then); *status gets the bits either way.
  */
 bool est_magnetometer_measurement(const EstSupervisionParams *params,
                                   EstMagnetometerState *state, const double mag[3], double dt,
-                                  const double x[6], const double rate[3], EstMeasurement *out,
-                                  int *status);
+                                  const double x[6], const double rate[3],
+                                  const double *gravity, double gravity_variance,
+                                  EstMeasurement *out, int *status);
 
 /* MagnetometerSupervisor.gate: the chi-square gate on the magnetometer's NIS. */
 EstDecision est_magnetometer_gate(const EstSupervisionParams *params,

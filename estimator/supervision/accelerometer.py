@@ -260,6 +260,13 @@ class AccelerometerSupervisor:
         s.norm_variance = average_step(s.norm_variance, norm_deviation, p.acc_adapt_time, dt)
         return s.across_variance, s.along_variance, force / norm if norm > 0 else np.zeros(3)
 
+    def direction_variance(self) -> float:
+        """What the vehicle's acceleration turns the filtered force by (rad^2 per axis).
+
+        ``sigma_perp^2 / g^2``, the across witness (0 with ``acc_adapt_time`` 0).
+        """
+        return self.state.across_variance / self.params.g**2
+
     def disagrees(self, acc: np.ndarray, estimate: AttitudeFilter) -> bool:
         """Whether the raw sample's direction is off the estimate by more than ``acc_gate``.
 

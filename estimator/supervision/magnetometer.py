@@ -21,6 +21,30 @@ good the field is:
    error, free of the estimate; a random perturbation of relative size
    ``epsilon`` changes the norm by about ``epsilon / sqrt(3)`` and the
    direction by ``epsilon sqrt(2/3)``, so ``sigma_f^2 = 2 var(norm deviation)``.
+   The norm does not see an error of the dip alone (a magnet carried along
+   with the sensor bends the field), and the dip is the part of the field
+   that tilts the estimate; it has a witness of its own, the sample's dip
+   below the horizontal of the accelerometer's filtered force (not of the
+   estimate, which the field itself moves) against the reference's dip. Its
+   low-passed deviation gives ``sigma_d^2 = 2 var(dip deviation)`` the same
+   way, less what the sensors' white noise leaves after the low-pass, and
+   less what the vehicle's acceleration turns the filtered force by (the
+   accelerometer's across witness over ``g^2``: without it a sustained
+   acceleration read as a bent field, and the field stopped holding the tilt
+   while the accelerometer could not: 1.83 deg in the sustained-acceleration
+   test, 1.0 with it). The witness is held while no accelerometer
+   measurement exists, and off with ``mag_dip_tolerance`` 0. Where it
+   exceeds ``sigma_f^2``, the difference is added along the dip axis ``d``
+   only (the unit vector normal to the field in its vertical plane):
+
+   .. math:: R \mathrel{+}= \frac{2\tau_f}{dt}\,\max(0, \sigma_d^2 - \sigma_f^2)\, d d^T
+
+   so a field bent down or up corrects the heading but leaves roll and pitch
+   alone. BROAD trial 34 (a magnet 3 cm from the sensor, issue 10's
+   parameter set): inclination 1.14 to 0.99 deg, roll/pitch inside 3 sigma
+   89.8 to 94.5 %, trial 27 94.1 to 95.8 %; the others within 0.02 deg. A field
+   bent 8 deg (``tests/test_supervision.py``): at most 1.7 deg of tilt error
+   instead of 10.5.
 2. **Disturbance detection** (VQF, Laidig & Seel 2023): the sample's norm and
    its dip (angle below the estimated horizontal), low-passed over
    ``CURRENT_TIME``, are compared with the reference; off by more than
@@ -64,9 +88,11 @@ REFERENCE_TIME = 20.0
 REJECTION_INFLATION = 4.0
 """Noise-variance factor of a disturbed field used after ``mag_reject_time_max``."""
 NORM_LOWPASS_TIME = 0.5
-"""s; low-pass of the relative norm deviation (removes the sensor's white noise)."""
+"""s; low-pass of the norm and dip deviations (removes the sensor's white noise)."""
 FIELD_ERROR_TIME = 3.0
-"""s; averaging time of the squared norm deviation (the field error estimate)."""
+"""s; averaging time of the squared norm and dip deviations (the field error estimates)."""
+DIP_AXIS_MIN = 1e-6
+"""Length below which the field counts as vertical: no dip axis."""
 
 
 @dataclass
@@ -113,6 +139,10 @@ class MagnetometerState:
     """Relative deviation of the norm from the reference, low-passed."""
     field_variance: float = 0.0
     """Average of ``norm_deviation^2``."""
+    dip_deviation: float = 0.0
+    """Deviation (rad) of the dip from the reference's, low-passed."""
+    dip_variance: float = 0.0
+    """Average of ``dip_deviation^2`` (rad^2)."""
     gate: GateState = field(default_factory=GateState)
 
 
@@ -137,11 +167,16 @@ class MagnetometerSupervisor:
         self.state.reference = FieldReference.of(m_g)
 
     def measurement(self, mag: np.ndarray, dt: float, estimate: AttitudeFilter,
-                    rate: np.ndarray) -> tuple[FieldDirection | Heading | None, Status]:
+                    rate: np.ndarray, gravity: np.ndarray | None = None,
+                    gravity_variance: float = 0.0
+                    ) -> tuple[FieldDirection | Heading | None, Status]:
         """The field measurement of the sample ``mag`` (body axes), or None.
 
         ``rate`` is the bias-corrected angular rate (rad/s), which tells whether
-        a new field is seen from many directions.
+        a new field is seen from many directions; ``gravity`` the unit direction
+        of this step's filtered specific force (body axes), None without one,
+        and ``gravity_variance`` (rad^2) what the vehicle's acceleration leaves
+        in that direction, per axis.
         """
         p, s = self.params, self.state
         norm = float(np.linalg.norm(mag))
@@ -151,16 +186,19 @@ class MagnetometerSupervisor:
         status, inflation = self._disturbance(norm, dip, direction, estimate, rate, dt)
         if status & Status.MAG_REJECTED:
             return None, status
-        variance = inflation * (
-            (p.mag_noise_std / s.reference.norm) ** 2
-            + self._field_error_variance(norm, dt) * white_equivalent(p.mag_correlation_time,
-                                                                          dt))
+        white = white_equivalent(p.mag_correlation_time, dt)
+        field = self._field_error_variance(norm, dt)
+        dip_excess = inflation * max(0.0, self._dip_error_variance(
+            direction, gravity, gravity_variance, dt) - field) * white
+        variance = inflation * ((p.mag_noise_std / s.reference.norm) ** 2 + field * white)
         if p.mag_heading_only:
             heading = Heading.from_direction(direction, up, s.reference.n, variance)
             if heading is None:
                 return None, status | Status.MAG_REJECTED | Status.MAG_NO_REFERENCE
             return heading, status
-        return FieldDirection(y=direction, R=variance * np.eye(3), n=s.reference.n), status
+        d = _dip_axis(direction, up)
+        R = variance * np.eye(3) + dip_excess * np.outer(d, d)
+        return FieldDirection(y=direction, R=R, n=s.reference.n), status
 
     def _field_error_variance(self, norm: float, dt: float) -> float:
         """``sigma_f^2`` (rad^2): at least ``mag_field_error^2``, or what the norm says."""
@@ -170,6 +208,29 @@ class MagnetometerSupervisor:
         s.field_variance = average_step(s.field_variance, s.norm_deviation**2,
                                         FIELD_ERROR_TIME, dt)
         return max(self.params.mag_field_error**2, 2.0 * s.field_variance)
+
+    def _dip_error_variance(self, direction: np.ndarray, gravity: np.ndarray | None,
+                            gravity_variance: float, dt: float) -> float:
+        """``sigma_d^2`` (rad^2): what the dip below ``gravity``'s horizontal says (0: off).
+
+        Less what the sensors' white noise leaves in the low-passed deviation,
+        ``(1 - a) / (1 + a)`` of its one-sample variance, ``a = exp(-dt / T)``
+        (``T`` = ``NORM_LOWPASS_TIME``; about all of it at 1 s steps), and less
+        ``gravity_variance``, what the vehicle's acceleration turns the
+        filtered force by.
+        """
+        p, s = self.params, self.state
+        if p.mag_dip_tolerance <= 0:
+            return 0.0
+        if gravity is not None:
+            deviation = _dip_below(direction, gravity) - s.reference.test_dip
+            s.dip_deviation = average_step(s.dip_deviation, deviation, NORM_LOWPASS_TIME, dt)
+            s.dip_variance = average_step(s.dip_variance, s.dip_deviation**2,
+                                          FIELD_ERROR_TIME, dt)
+        noise = (p.mag_noise_std / s.reference.norm) ** 2 + (p.acc_noise_std / p.g) ** 2
+        keep = math.exp(-dt / NORM_LOWPASS_TIME)
+        return 2.0 * max(0.0, s.dip_variance - noise * (1.0 - keep) / (1.0 + keep)
+                         - gravity_variance)
 
     def _disturbance(self, norm: float, dip: float, direction: np.ndarray,
                      estimate: AttitudeFilter, rate: np.ndarray, dt: float
@@ -252,6 +313,14 @@ class MagnetometerSupervisor:
 def _dip_below(direction: np.ndarray, up: np.ndarray) -> float:
     """Angle (rad) of the unit ``direction`` below the plane normal to the unit ``up``."""
     return math.asin(max(-1.0, min(1.0, -float(direction @ up))))
+
+
+def _dip_axis(direction: np.ndarray, up: np.ndarray) -> np.ndarray:
+    """Unit vector normal to the unit ``direction`` in its vertical plane (zero if vertical)."""
+    along = float(up[0] * direction[0] + up[1] * direction[1] + up[2] * direction[2])
+    axis = up - along * direction
+    length = math.sqrt(float(axis[0] * axis[0] + axis[1] * axis[1] + axis[2] * axis[2]))
+    return axis / length if length > DIP_AXIS_MIN else np.zeros(3)
 
 
 def _dip(n: np.ndarray) -> float:

@@ -46,15 +46,15 @@ enum {
 enum {
     CALL_OP = 0,
     CALL_DT = 1,
-    CALL_NIS = 2,
-    CALL_FLAG0 = 3, /* valid; acc present; acc_disagrees */
+    CALL_NIS = 2, /* nis (gates) or gravity_variance (mag) */
+    CALL_FLAG0 = 3, /* valid; acc present; acc_disagrees; gravity present */
     CALL_FLAG1 = 4, /* mag present */
     CALL_FLAG2 = 5, /* acc_disagrees (lost) */
     CALL_FLAG3 = 6, /* mag_disagrees (lost) */
     CALL_FIELD_NORM = 7,
     CALL_REJECTED = 8,
     CALL_V1 = 9,        /* acc, mag, gyro, m_g or the sample */
-    CALL_V2 = 12,       /* mag (lost, plausible) or acc (rest) */
+    CALL_V2 = 12,       /* mag (lost, plausible), acc (rest) or gravity (mag) */
     CALL_RATE = 15,     /* bias-corrected rate */
     CALL_ROTATION = 18, /* 3 x 3 */
     CALL_X = 27,        /* the estimate's mean */
@@ -191,8 +191,9 @@ int main(int argc, char **argv)
             est_accelerometer_advance(&acc, c + CALL_ROTATION, c + CALL_V1, c[CALL_DT]);
             break;
         case OP_MAG_MEASUREMENT:
-            o[OUT_RESULT] = est_magnetometer_measurement(params, &mag, c + CALL_V1, c[CALL_DT],
-                                                         c + CALL_X, c + CALL_RATE, &m, &status);
+            o[OUT_RESULT] = est_magnetometer_measurement(
+                params, &mag, c + CALL_V1, c[CALL_DT], c + CALL_X, c + CALL_RATE,
+                c[CALL_FLAG0] != 0.0 ? c + CALL_V2 : NULL, c[CALL_NIS], &m, &status);
             put_measurement(o, &m);
             break;
         case OP_MAG_GATE:
