@@ -631,7 +631,7 @@ static void dip_axis(const double direction[3], const double up[3], double out[3
     for (i = 0; i < 3; i++) {
         out[i] = up[i] - along * direction[i];
     }
-    length = sqrt(out[0] * out[0] + out[1] * out[1] + out[2] * out[2]);
+    length = norm3(out);
     for (i = 0; i < 3; i++) {
         out[i] = length > EST_MAG_DIP_AXIS_MIN ? out[i] / length : 0.0;
     }

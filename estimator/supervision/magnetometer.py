@@ -317,9 +317,9 @@ def _dip_below(direction: np.ndarray, up: np.ndarray) -> float:
 
 def _dip_axis(direction: np.ndarray, up: np.ndarray) -> np.ndarray:
     """Unit vector normal to the unit ``direction`` in its vertical plane (zero if vertical)."""
-    along = float(up[0] * direction[0] + up[1] * direction[1] + up[2] * direction[2])
+    along = float(np.sum(up * direction))  # summed in order, as the C sums them
     axis = up - along * direction
-    length = math.sqrt(float(axis[0] * axis[0] + axis[1] * axis[1] + axis[2] * axis[2]))
+    length = math.sqrt(float(np.sum(axis * axis)))
     return axis / length if length > DIP_AXIS_MIN else np.zeros(3)
 
 
