@@ -65,6 +65,7 @@ from .supervision.accelerometer import AccelerometerState
 from .supervision.magnetometer import MagnetometerState
 from .supervision.recovery import RecoveryState
 from .supervision.rest import RestState
+from .variables import IO_DT, IO_SIZE
 
 #: Most substeps of one predict (``filters.h`` ``EST_MAX_SUBSTEPS``).
 EST_MAX_SUBSTEPS = 1_000_000
@@ -75,6 +76,8 @@ _M66 = _V6 * 6
 _DOUBLES = POINTER(c_double)
 _BOOLS = POINTER(c_bool)
 _INTS = POINTER(c_int)
+IOBuffer = c_double * IO_SIZE
+"""``step_io``'s buffer (``variables.IO_NAMES``, then dt), as the C function takes it."""
 
 
 class NormalsRecord(ctypes.Structure):
@@ -134,9 +137,10 @@ class EstimatorRecord(ctypes.Structure):
 
 
 #: Size function of each record (``online.h``, ``normals.h``).
-RECORDS: dict[str, type[ctypes.Structure]] = {
+RECORDS: dict[str, type[ctypes.Structure | ctypes.Array]] = {
     "est_normals_size": NormalsRecord, "est_estimator_params_size": EstimatorParamsRecord,
     "est_estimator_state_size": EstimatorStateRecord, "est_estimator_size": EstimatorRecord,
+    "est_estimator_io_size": IOBuffer,
 }
 
 _EST, _NORMALS = POINTER(EstimatorRecord), POINTER(NormalsRecord)
@@ -160,7 +164,7 @@ SIGNATURES: dict[str, tuple[list[Any], Any]] = {
                            c_int),
     "est_estimator_run": ([_EST, c_int, _DOUBLES, _DOUBLES, _DOUBLES, _DOUBLES, _BOOLS, _BOOLS,
                            _DOUBLES, _DOUBLES, _DOUBLES, _INTS, POINTER(c_int)], c_int),
-    "est_estimator_output_values": ([_EST, _DOUBLES], None),
+    "est_estimator_step_io": ([_EST, _DOUBLES], c_int),
     "est_estimator_mean": ([_EST, _DOUBLES], c_int),
     "est_estimator_covariance": ([_EST, _DOUBLES], c_int),
     "est_estimator_saturated": ([_EST, _DOUBLES], c_bool),
@@ -262,9 +266,6 @@ class CompiledEstimator:
         self._output_P = np.ctypeslib.as_array(state.output_P)
         self._inputs = np.zeros((3, 3))  # gyro, acc, mag of a step, and their pointers
         self._input_pointers = [compiled.pointer(row) for row in self._inputs]
-        self._flat_inputs = self._inputs.reshape(9)  # a view: step_values fills it at once
-        self._values = np.zeros(14)
-        self._values_pointer = compiled.pointer(self._values)
         # The per-step calls without argument conversions (ccore.undeclared), on
         # arguments built once; _advance sets dt and the validity flags in place.
         bare = ccore.undeclared(self._lib)
@@ -272,7 +273,7 @@ class CompiledEstimator:
         self._step = bare.est_estimator_step
         self._step_args = (self._pointer, *self._input_pointers, self._dt, self._acc_valid,
                            self._mag_valid)
-        self._output_values = bare.est_estimator_output_values
+        self._step_io = bare.est_estimator_step_io
         self._check(self._lib.est_estimator_init(
             self._pointer, ctypes.byref(EstimatorParamsRecord.of(params)),
             compiled.pointer(self._X) if self._enkf else None), "estimator init")
@@ -364,26 +365,31 @@ class CompiledEstimator:
     def _advance(self, dt: float, acc_valid: bool, mag_valid: bool) -> None:
         """One ``est_estimator_step`` with the samples in the input buffer."""
         if not (math.isfinite(dt) and dt > 0):
-            raise ValueError(f"dt must be a finite number > 0, got {dt!r}")
+            raise self._dt_error(dt)
         self._dt.value, self._acc_valid.value, self._mag_valid.value = dt, acc_valid, mag_valid
         code = self._step(*self._step_args)
         if code == compiled.BAD_ARGUMENT:
-            raise ValueError(f"dt = {dt!r} s needs more than {EST_MAX_SUBSTEPS} substeps of "
-                             f"max_substep = {self.params.max_substep!r} s")
+            raise self._dt_error(dt)
         self._check(code, "estimator step")
 
-    def step_values(self, samples: np.ndarray, dt: float, acc_valid: bool = True,
-                    mag_valid: bool = True) -> list[float | int]:
-        """``Estimator.step_values``: nine samples in, the 14 ``Output.values()`` out.
+    def _dt_error(self, dt: float) -> ValueError:
+        """What a step of ``dt`` s that the core refuses (``EST_BAD_ARGUMENT``) raises."""
+        if not (math.isfinite(dt) and dt > 0):
+            return ValueError(f"dt must be a finite number > 0, got {dt!r}")
+        return ValueError(f"dt = {dt!r} s needs more than {EST_MAX_SUBSTEPS} substeps of "
+                          f"max_substep = {self.params.max_substep!r} s")
 
-        The FMU's ``doStep`` path: one copy in, one C call, one list out.
+    def step_io(self, io: IOBuffer) -> None:
+        """``Estimator.step_io``: the FMU's ``doStep`` on its buffer, one C call.
+
+        ``io`` must be an ``IOBuffer`` (``IO_SIZE`` C doubles): the C function
+        reads the inputs and dt from it and writes the outputs into it.
         """
-        self._flat_inputs[:] = samples
-        self._advance(dt, acc_valid, mag_valid)
-        self._output_values(self._pointer, self._values_pointer)
-        values = self._values.tolist()
-        values[13] = int(values[13])
-        return values
+        code = self._step_io(self._pointer, io)
+        if code or self._record.fallbacks != self._fallbacks:
+            if code == compiled.BAD_ARGUMENT:
+                raise self._dt_error(io[IO_DT])
+            self._check(code, "estimator step")
 
     def run(self, time: np.ndarray, gyro: np.ndarray, acc: np.ndarray, mag: np.ndarray,
             acc_valid: np.ndarray, mag_valid: np.ndarray

@@ -59,7 +59,7 @@ from .supervision.recovery import LostTrack, RecoveryState
 from .supervision.rest import RestDetector, RestState
 from .supervision.screening import usable
 from .ukf import CDUKF
-from .variables import OUTPUTS
+from .variables import IO_ACC_VALID, IO_DT, IO_MAG_VALID, IO_OUTPUTS, IO_SAMPLES, OUTPUTS
 
 STATE_NAMES = OUTPUTS[:6]
 OUTPUT_NAMES = OUTPUTS
@@ -260,14 +260,16 @@ class Estimator:
         self._set_output(nis, status)
         return self.output
 
-    def step_values(self, samples: np.ndarray, dt: float, acc_valid: bool = True,
-                    mag_valid: bool = True) -> list[float | int]:
-        """``step`` with the nine samples ``[gyro, acc, mag]`` in one array; ``Output.values()``.
+    def step_io(self, io: Any) -> None:
+        """The FMU's ``doStep`` on its buffer ``io`` (``variables.IO_NAMES``; C ``step_io``).
 
-        The FMU's ``doStep``: its inputs in, its 14 outputs out.
+        ``io`` (a list or a ctypes array of ``IO_SIZE`` doubles) holds the
+        inputs at their value references and ``io[IO_DT]`` the step (s);
+        ``step`` on them writes ``Output.values()`` into the outputs' places.
         """
-        return self.step(samples[:3], samples[3:6], samples[6:9], dt, acc_valid,
-                         mag_valid).values()
+        samples = np.array(io[IO_SAMPLES], dtype=float)
+        io[IO_OUTPUTS] = self.step(samples[:3], samples[3:6], samples[6:9], io[IO_DT],
+                                   io[IO_ACC_VALID] != 0, io[IO_MAG_VALID] != 0).values()
 
     def run(self, time: np.ndarray, gyro: np.ndarray, acc: np.ndarray, mag: np.ndarray,
             acc_valid: np.ndarray, mag_valid: np.ndarray

@@ -259,6 +259,19 @@ INPUTS = tuple(v.name for v in VARIABLES if v.causality == "input" and v.type ==
 OUTPUTS = tuple(v.name for v in VARIABLES if v.causality == "output")
 """The 14 outputs in value-reference order (``Output.values()`` order)."""
 PARAMETERS = tuple(v for v in VARIABLES if v.causality == "parameter")
+IO_NAMES = tuple(v.name for v in VARIABLES if v.causality != "parameter")
+"""The inputs and outputs, whose value references are 0 .. 24: ``step_io``'s buffer.
+
+``Estimator.step_io(io)`` is the FMU's ``doStep`` on one buffer of doubles:
+``io[vr]`` holds the variable of value reference ``vr`` (Booleans as 0 or 1,
+``status`` as a double), ``io[IO_DT]`` the step (s); the outputs are written
+in place (C ``est_estimator_step_io``).
+"""
+IO_SAMPLES = slice(BY_NAME[INPUTS[0]].vr, BY_NAME[INPUTS[-1]].vr + 1)
+IO_ACC_VALID, IO_MAG_VALID = BY_NAME["acc_valid"].vr, BY_NAME["mag_valid"].vr
+IO_OUTPUTS = slice(BY_NAME[OUTPUTS[0]].vr, BY_NAME[OUTPUTS[-1]].vr + 1)
+IO_DT = len(IO_NAMES)
+IO_SIZE = IO_DT + 1
 
 
 def _check_table() -> None:
@@ -267,6 +280,9 @@ def _check_table() -> None:
         raise AssertionError(f"value references must be 0..{len(vrs) - 1} without gaps")
     if len(BY_NAME) != len(VARIABLES):
         raise AssertionError("duplicate variable names")
+    if [BY_NAME[name].vr for name in IO_NAMES] != list(range(len(IO_NAMES))):
+        raise AssertionError("inputs and outputs must take the value references before "
+                             "the parameters (step_io's buffer)")
 
 
 _check_table()

@@ -13,7 +13,6 @@ same results within 1e-9) and logs a warning saying so.
 
 from __future__ import annotations
 
-from operator import attrgetter
 from typing import Any
 
 import numpy as np
@@ -21,17 +20,29 @@ from fmu_support import DocumentedSlave, logged
 from pythonfmu import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
 
-from estimator import OUTPUT_NAMES, EstimatorParams
+from estimator import EstimatorParams
+from estimator.compiled_online import IOBuffer
 from estimator.engine import fallback_reason, make_estimator
 from estimator.params import from_fmu
-from estimator.variables import INPUTS, PARAMETERS, VARIABLES
+from estimator.variables import (
+    BY_NAME,
+    IO_DT,
+    IO_NAMES,
+    IO_OUTPUTS,
+    IO_SAMPLES,
+    PARAMETERS,
+    VARIABLES,
+)
 
-_read_inputs = attrgetter(*INPUTS)
 _PARAMETER_NAMES = tuple(v.name for v in PARAMETERS)
 
 
-class AttitudeEstimator(DocumentedSlave):
-    """Attitude (Euler 1-2-3) and gyro-bias estimator: CDEKF, CDUKF or CDEnKF."""
+class AttitudeEstimator(DocumentedSlave, buffered={n: BY_NAME[n].type for n in IO_NAMES}):
+    """Attitude (Euler 1-2-3) and gyro-bias estimator: CDEKF, CDUKF or CDEnKF.
+
+    Its inputs and outputs live in ``self.io``, the estimator's ``step_io``
+    buffer, at their value references: ``doStep`` is one call on it.
+    """
 
     author = "drone-attitude-fmu contributors"
     description = (
@@ -45,20 +56,12 @@ class AttitudeEstimator(DocumentedSlave):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
         self._estimator: Any = None  # Estimator or CompiledEstimator (engine.make_estimator)
+        self.io = IOBuffer()
         self.declare(VARIABLES)
 
     def params(self) -> EstimatorParams:
         """The parameter values as ``EstimatorParams`` (raises ``ParameterError``)."""
         return from_fmu({name: getattr(self, name) for name in _PARAMETER_NAMES})
-
-    def _samples(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """gyro, acc, mag inputs as arrays (one conversion, three views)."""
-        u = np.array(_read_inputs(self), dtype=float)
-        return u[:3], u[3:6], u[6:]
-
-    def _publish(self, values: list[float | int]) -> None:
-        # Plain attributes (no properties): one dict update instead of 14 setattr calls.
-        self.__dict__.update(zip(OUTPUT_NAMES, values, strict=True))
 
     @logged
     def exit_initialization_mode(self) -> None:
@@ -67,16 +70,16 @@ class AttitudeEstimator(DocumentedSlave):
         if reason is not None:
             self.log(f"AttitudeEstimator runs on the numpy reference (slower, same results): "
                      f"{reason}", Fmi2Status.warning)
-        _, acc, mag = self._samples()
-        self._publish(self._estimator.initialize(acc, mag, self.acc_valid, self.mag_valid)
-                      .values())
+        samples = np.array(self.io[IO_SAMPLES])
+        self.io[IO_OUTPUTS] = self._estimator.initialize(
+            samples[3:6], samples[6:9], self.acc_valid, self.mag_valid).values()
 
     @logged
     def do_step(self, current_time: float, step_size: float) -> bool:
         if self._estimator is None:
             raise RuntimeError("doStep before exitInitializationMode")
-        self._publish(self._estimator.step_values(_read_inputs(self), step_size,
-                                                  self.acc_valid, self.mag_valid))
+        self.io[IO_DT] = step_size
+        self._estimator.step_io(self.io)
         return True
 
     def get_model_state(self) -> Any:

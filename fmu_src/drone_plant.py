@@ -11,6 +11,7 @@ does not load, it runs the numpy reference and the FMU logs a warning saying so.
 
 from __future__ import annotations
 
+import ctypes
 from typing import Any
 
 from fmu_support import DocumentedSlave, logged
@@ -47,8 +48,12 @@ def _output_unit_and_description(name: str) -> tuple[str, str]:
     return unit, description.format(axis)
 
 
-class DronePlant(DocumentedSlave):
-    """Quadcopter flying a waypoint mission, with gyro, accelerometer and magnetometer."""
+class DronePlant(DocumentedSlave, buffered=dict.fromkeys(OUTPUT_NAMES, "Real")):
+    """Quadcopter flying a waypoint mission, with gyro, accelerometer and magnetometer.
+
+    Its outputs live in ``self.io``, in ``OUTPUT_NAMES`` order: the plant's
+    output row, copied in once per step.
+    """
 
     author = "drone-attitude-fmu contributors"
     description = (
@@ -62,6 +67,7 @@ class DronePlant(DocumentedSlave):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
         self._plant: Plant | None = None
+        self.io = (ctypes.c_double * len(OUTPUT_NAMES))()
         self._start_time = 0.0
         d = _DEFAULTS
         self.scenario = d.scenario
@@ -98,8 +104,7 @@ class DronePlant(DocumentedSlave):
         return PlantConfig(**{name: getattr(self, name) for name in names})
 
     def _publish(self) -> None:
-        # Plain attributes (no properties): one dict update instead of 24 setattr calls.
-        self.__dict__.update(self._plant.outputs())
+        self.io[:] = self._plant.row
 
     def setup_experiment(self, start_time: float, stop_time: float | None = None,
                          tolerance: float | None = None) -> None:

@@ -40,6 +40,8 @@ UNITS: dict[str, dict[str, str]] = {
     "1": {},
 }
 
+_CAST = {"Real": float, "Integer": int, "Boolean": bool}
+
 _CAUSALITY = {
     "parameter": Fmi2Causality.parameter,
     "input": Fmi2Causality.input,
@@ -83,8 +85,37 @@ def logged(method):
     return wrapper
 
 
+def _slot(index: int, cast: type) -> property:
+    """An attribute kept in ``self.io[index]`` (a buffer of doubles), read as ``cast``."""
+
+    def read(self: DocumentedSlave) -> Any:
+        return cast(self.io[index])
+
+    def write(self: DocumentedSlave, value: Any) -> None:
+        self.io[index] = value
+
+    return property(read, write)
+
+
 class DocumentedSlave(Fmi2Slave):
-    """An ``Fmi2Slave`` whose variables all carry a description (and a unit for Reals)."""
+    """An ``Fmi2Slave`` whose variables all carry a description (and a unit for Reals).
+
+    A subclass may keep some variables in one buffer of doubles, ``self.io``
+    (a ctypes array that the model reads and writes in place; the subclass
+    creates it before declaring them): ``class S(DocumentedSlave,
+    buffered={name: type_name, ...})`` puts the ``i``-th name at ``self.io[i]``
+    as a property read as its type ("Real", "Integer" or "Boolean").
+    ``get_*``/``set_*`` of a run of them is then one slice of the buffer.
+    """
+
+    _slots: dict[str, int] = {}
+
+    def __init_subclass__(cls, buffered: dict[str, str] | None = None, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        if buffered:
+            cls._slots = {name: index for index, name in enumerate(buffered)}
+            for index, (name, type_name) in enumerate(buffered.items()):
+                setattr(cls, name, _slot(index, _CAST[type_name]))
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
@@ -93,8 +124,8 @@ class DocumentedSlave(Fmi2Slave):
         self._last_reference = -1
         # value reference -> attribute name, per type: the fast path of get_*/set_*.
         self._names: dict[type, dict[int, str]] = {Real: {}, Integer: {}, Boolean: {}}
-        # (type, value references) -> a getter of all their values as one tuple.
-        self._getters: dict[tuple[type, tuple[int, ...]], Any] = {}
+        # (type, value references) -> their reader and writer (_plan).
+        self._plans: dict[tuple[type, tuple[int, ...]], tuple[Any, Any]] = {}
 
     def add(self, kind: str, name: str, description: str, unit: str | None = None) -> None:
         """Register attribute ``name`` as a variable.
@@ -136,9 +167,8 @@ class DocumentedSlave(Fmi2Slave):
         ``min``/``max``). The value references pythonfmu assigns (registration
         order) must be the table's: a mismatch raises ``ValueError``.
         """
-        cast = {"Real": float, "Integer": int, "Boolean": bool}
         for row in variables:
-            setattr(self, row.name, cast[row.type](row.start))
+            setattr(self, row.name, _CAST[row.type](row.start))
             self.add(row.causality, row.name, row.description, row.unit)
             if self._last_reference != row.vr:
                 raise ValueError(f"{row.name}: value reference {self._last_reference}, "
@@ -146,11 +176,12 @@ class DocumentedSlave(Fmi2Slave):
             bounds = {key: value for key, value in (("min", row.low), ("max", row.high))
                       if value is not None}
             if bounds:
-                self._bounds[row.name] = {key: repr(cast[row.type](value))
+                self._bounds[row.name] = {key: repr(_CAST[row.type](value))
                                           for key, value in bounds.items()}
 
     # pythonfmu's get_*/set_* look each variable up, type-check it and call a
-    # lambda; these read and write the attributes directly (the per-step cost).
+    # lambda; these read and write the attributes (or the buffer) directly, by
+    # a reader and a writer made once per list of value references.
     def _lookup(self, kind: type, vrs: list[int]) -> list[str]:
         names = self._names[kind]
         try:
@@ -159,37 +190,65 @@ class DocumentedSlave(Fmi2Slave):
             raise TypeError(f"Variable with valueReference={error.args[0]} is not of type "
                             f"{kind.__name__}!") from None
 
-    def _values(self, kind: type, vrs: list[int]) -> tuple[Any, ...]:
-        """The values of ``vrs``, read by one ``attrgetter`` cached per reference list."""
+    def _run(self, names: list[str]) -> slice | None:
+        """The slice of ``self.io`` that holds ``names`` in order, if they are a run of it."""
+        first = self._slots.get(names[0]) if names else None
+        if first is None or [self._slots.get(name) for name in names] != list(
+                range(first, first + len(names))):
+            return None
+        return slice(first, first + len(names))
+
+    def _plan(self, kind: type, vrs: list[int]) -> tuple[Any, Any]:
+        """The reader ``f(slave) -> list`` and the writer ``f(slave, values)`` of ``vrs``."""
         key = (kind, tuple(vrs))
-        getter = self._getters.get(key)
-        if getter is None:
-            names = self._lookup(kind, vrs)
-            read = operator.attrgetter(*names)
-            getter = read if len(names) > 1 else (lambda slave: (read(slave),))
-            self._getters[key] = getter
-        return getter(self)
+        plan = self._plans.get(key)
+        if plan is None:
+            plan = self._plans[key] = self._make_plan(self._lookup(kind, vrs),
+                                                      _CAST[kind.__name__])
+        return plan
+
+    def _make_plan(self, names: list[str], cast: type) -> tuple[Any, Any]:
+        run = self._run(names)
+        if run is not None:  # one slice of the buffer
+            def read(slave: DocumentedSlave) -> list[Any]:
+                values = slave.io[run]
+                return values if cast is float else [cast(value) for value in values]
+
+            def write(slave: DocumentedSlave, values: list[Any]) -> None:
+                slave.io[run] = values  # ValueError unless len(values) == len(names)
+
+            return read, write
+        get = operator.attrgetter(*names) if names else (lambda slave: ())
+        if len(names) == 1:
+            def read(slave: DocumentedSlave) -> list[Any]:
+                return [cast(get(slave))]
+        else:
+            def read(slave: DocumentedSlave) -> list[Any]:
+                return [cast(value) for value in get(slave)]
+
+        def write(slave: DocumentedSlave, values: list[Any]) -> None:
+            for name, value in zip(names, values, strict=True):
+                setattr(slave, name, value)
+
+        return read, write
 
     def get_real(self, vrs: list[int]) -> list[float]:
-        return [float(value) for value in self._values(Real, vrs)]
+        return self._plan(Real, vrs)[0](self)
 
     def set_real(self, vrs: list[int], values: list[float]) -> None:
-        for name, value in zip(self._lookup(Real, vrs), values, strict=True):
-            setattr(self, name, value)
+        self._plan(Real, vrs)[1](self, values)
 
     def get_integer(self, vrs: list[int]) -> list[int]:
-        return [int(value) for value in self._values(Integer, vrs)]
+        return self._plan(Integer, vrs)[0](self)
 
     def set_integer(self, vrs: list[int], values: list[int]) -> None:
-        for name, value in zip(self._lookup(Integer, vrs), values, strict=True):
-            setattr(self, name, value)
+        self._plan(Integer, vrs)[1](self, values)
 
     def get_boolean(self, vrs: list[int]) -> list[bool]:
-        return [bool(value) for value in self._values(Boolean, vrs)]
+        return self._plan(Boolean, vrs)[0](self)
 
     def set_boolean(self, vrs: list[int], values: list[bool]) -> None:
-        for name, value in zip(self._lookup(Boolean, vrs), values, strict=True):
-            setattr(self, name, value)
+        self._plan(Boolean, vrs)[1](self, values)
 
     def to_xml(self, model_options: dict[str, str] = dict()) -> Element:  # noqa: B006 (pythonfmu's signature)
         """pythonfmu's model description, completed to what FMI 2.0 and tools expect."""

@@ -256,7 +256,12 @@ class Plant:
             body axes; true Euler angles 1-2-3 (rad); true gyro bias and body
             rates (rad/s); position (m) and velocity (m/s), ground ENU.
         """
-        return dict(zip(OUTPUT_NAMES, self._core.row, strict=True))
+        return dict(zip(OUTPUT_NAMES, self.row, strict=True))
+
+    @property
+    def row(self) -> list[float]:
+        """The values of ``outputs()`` as one list, in ``OUTPUT_NAMES`` order."""
+        return self._core.row
 
     def advance(self, h: float) -> None:
         """Advance by ``h`` seconds, then draw the sensor sample at the new time.

@@ -66,10 +66,11 @@ from test_singularity import CASES as PITCH_CASES
 from truth import MAG_REF, default_rate, generate
 
 from estimator import EstimatorParams, Status, alignment, compiled_online, normals
-from estimator.compiled_online import CompiledEstimator
+from estimator.compiled_online import CompiledEstimator, IOBuffer
 from estimator.model import D
 from estimator.online import Estimator, Output
 from estimator.rotations import so3_exp, wrap_angle
+from estimator.variables import IO_ACC_VALID, IO_DT, IO_MAG_VALID, IO_OUTPUTS, IO_SAMPLES, IO_SIZE
 
 ROOT = Path(__file__).resolve().parents[1]
 ESTIMATOR = ROOT / "estimator"
@@ -711,25 +712,52 @@ def test_run_stops_at_a_step_the_core_refuses(core):
 
 
 @pytest.mark.parametrize("kind", FILTERS)
-def test_step_values_is_step_then_output_values(core, kind):
-    """The FMU's ``doStep`` path (``step_values``) gives ``step(...).values()`` on both paths."""
+def test_step_io_is_step_then_its_values(core, kind):
+    """The FMU's ``doStep`` path (``step_io`` on its buffer) is ``step(...).values()``.
+
+    Both paths, with a NaN burst, dropped samples and a step of its own length.
+    """
     from estimator.online import Estimator
 
     truth = generate(2, duration=3.0)
     samples = np.hstack([truth.gyro, truth.acc, truth.mag])
     samples[50:60, 3:6] = np.nan
     params = EstimatorParams(filter=kind)
-    by_values = [CompiledEstimator(params), Estimator(params)]
+    by_io = [CompiledEstimator(params), Estimator(params)]
     by_step = [CompiledEstimator(params), Estimator(params)]
-    for estimator in by_values + by_step:
+    buffers = [IOBuffer(), [0.0] * IO_SIZE]  # the numpy path takes any buffer
+    for estimator in by_io + by_step:
         estimator.initialize(samples[0, 3:6], samples[0, 6:9])
-    for row in samples[:-1]:
-        values = [e.step_values(tuple(row), 0.01) for e in by_values]
-        expected = [e.step(row[:3], row[3:6], row[6:9], 0.01).values() for e in by_step]
-        assert values[0] == expected[0]  # the same C calls: bit for bit
+    for k, row in enumerate(samples[:-1]):
+        dt, mag_valid = (0.013 if k % 7 == 0 else 0.01), k % 11 != 0
+        for io in buffers:
+            io[IO_SAMPLES] = row.tolist()
+            io[IO_DT], io[IO_ACC_VALID], io[IO_MAG_VALID] = dt, True, mag_valid
+        for estimator, io in zip(by_io, buffers, strict=True):
+            estimator.step_io(io)
+        values = [list(io[IO_OUTPUTS]) for io in buffers]
+        expected = [e.step(row[:3], row[3:6], row[6:9], dt, True, mag_valid).values()
+                    for e in by_step]
+        assert values[0][:13] == expected[0][:13]  # the same C calls: bit for bit
         assert values[1] == expected[1]
-        assert type(values[0][13]) is int and values[0][13] == values[1][13]
+        assert values[0][13] == expected[0][13] == expected[1][13]
         np.testing.assert_allclose(values[0][:13], values[1][:13], rtol=TOL, atol=TOL)
+
+
+def test_step_io_refuses_a_bad_step_naming_it(core):
+    """``step_io`` with a dt the core refuses: ``ValueError`` naming dt, nothing changed."""
+
+    estimator = CompiledEstimator(EstimatorParams())
+    estimator.initialize([0.0, 0.0, 9.81], [20.0, 0.0, -40.0])
+    io = IOBuffer()
+    io[IO_SAMPLES] = [0.0, 0.0, 0.0, 0.0, 0.0, 9.81, 20.0, 0.0, -40.0]
+    before = estimator.get_state()
+    for dt, match in ((float("nan"), "dt must be a finite number"), (1e5, "substeps")):
+        io[IO_DT] = dt
+        with pytest.raises(ValueError, match=match):
+            estimator.step_io(io)
+        assert list(io[IO_OUTPUTS]) == [0.0] * 14
+    assert json.dumps(estimator.get_state()) == json.dumps(before)
 
 
 @pytest.mark.parametrize("kind", FILTERS)

@@ -25,6 +25,7 @@
 size_t est_estimator_params_size(void) { return sizeof(EstEstimatorParams); }
 size_t est_estimator_state_size(void) { return sizeof(EstEstimatorState); }
 size_t est_estimator_size(void) { return sizeof(EstEstimator); }
+size_t est_estimator_io_size(void) { return sizeof(double) * EST_IO_SIZE; }
 
 /* ---- numpy idioms ------------------------------------------------------------------ */
 
@@ -759,4 +760,15 @@ void est_estimator_output_values(const EstEstimator *estimator, double values[14
     }
     values[12] = s->output_nis;
     values[13] = (double)s->output_status;
+}
+
+/* Estimator.step_io */
+int est_estimator_step_io(EstEstimator *estimator, double io[EST_IO_SIZE])
+{
+    int code = est_estimator_step(estimator, io, io + 3, io + 6, io[EST_IO_DT], io[9] != 0.0,
+                                  io[10] != 0.0);
+    if (code == EST_OK) {
+        est_estimator_output_values(estimator, io + EST_IO_OUTPUTS);
+    }
+    return code;
 }

@@ -117,6 +117,7 @@ typedef struct {
 size_t est_estimator_params_size(void);
 size_t est_estimator_state_size(void);
 size_t est_estimator_size(void);
+size_t est_estimator_io_size(void); /* bytes of est_estimator_step_io's buffer */
 
 /*
  * Estimator.__init__: copies *params (and the CDUKF weights of its alpha, beta,
@@ -165,6 +166,18 @@ int est_estimator_run(EstEstimator *estimator, int n, const double *time, const 
  * the one-sigma sqrt(P_ii) of the output covariance, nis, status (as a double).
  */
 void est_estimator_output_values(const EstEstimator *estimator, double values[14]);
+
+/*
+ * The FMU's doStep on one buffer of doubles (Estimator.step_io): the FMU's
+ * inputs and outputs at their value references (estimator/variables.py IO_NAMES),
+ * then dt. io[0..8] gyro, acc, mag; io[9], io[10] acc_valid, mag_valid (nonzero:
+ * valid); io[EST_IO_DT] dt (s). est_estimator_step on them, then, when it
+ * succeeded, est_estimator_output_values into io[11..24]. Returns its code.
+ */
+#define EST_IO_OUTPUTS 11
+#define EST_IO_DT 25
+#define EST_IO_SIZE 26
+int est_estimator_step_io(EstEstimator *estimator, double io[EST_IO_SIZE]);
 
 /* The filter's mean (AttitudeFilter.mean), without the forecast variance of the output. */
 int est_estimator_mean(const EstEstimator *estimator, double x[6]);
