@@ -14,7 +14,11 @@ same way. A named baseline shows the
 floor: the estimator FMU's do-nothing twin (``do_nothing.py``: a pythonfmu
 slave with the same variables whose ``do_step`` does nothing), stepped the
 same way. Instantiation
-plus initialisation (the first ``exitInitializationMode`` included) is timed too.
+plus initialisation (the first ``exitInitializationMode`` included) is timed too,
+and, for the CDEKF, each phase of the step (set, doStep, get) on its own: our
+slaves' get/set read and write their variables in one slice
+(``fmu_support.DocumentedSlave``), the twin's are pythonfmu's own, so the
+split shows what of the ratio is the ``doStep`` and what the I/O.
 Run with ``python benchmarks/bench_fmu.py`` from the repository root; the
 best of ``--repeat`` runs is reported.
 """
@@ -64,7 +68,26 @@ def _per_step(slave: Slave, inputs, outputs, status, u: np.ndarray, dt: float) -
     return (time.perf_counter() - start) / len(u)
 
 
-def fmu(path: Path, name: str, u: np.ndarray, dt: float) -> tuple[float, float]:
+def _phases(slave: Slave, inputs, outputs, status, u: np.ndarray, dt: float) -> np.ndarray:
+    """us per step of each phase of ``_per_step``, each call timed on its own."""
+    clock, total = time.perf_counter, np.zeros(4)
+    for k, row in enumerate(u):
+        t0 = clock()
+        inputs.set(row)
+        t1 = clock()
+        slave.do_step(k * dt, dt)
+        t2 = clock()
+        outputs.get()
+        t3 = clock()
+        status.get()
+        total += (t1 - t0, t2 - t1, t3 - t2, clock() - t3)
+    return total / len(u) * 1e6
+
+
+def fmu(path: Path, name: str, u: np.ndarray, dt: float, phases: bool = False
+        ) -> tuple[float, float]:
+    """s per step and s of instantiation + initialisation; with ``phases``, the
+    phases' us per step (``_phases``) instead of the first."""
     start = time.perf_counter()
     slave = Slave(path, f"bench_{name}", logging=False)
     slave.setup(0.0, {"filter": FILTER_CODES[name]})
@@ -73,9 +96,9 @@ def fmu(path: Path, name: str, u: np.ndarray, dt: float) -> tuple[float, float]:
     inputs.set(u[0])
     slave.exit_initialization()
     setup = time.perf_counter() - start
-    per_step = _per_step(slave, inputs, outputs, status, u, dt)
+    timing = (_phases if phases else _per_step)(slave, inputs, outputs, status, u, dt)
     slave.close()
-    return per_step, setup
+    return timing, setup
 
 
 def main() -> None:
@@ -91,6 +114,11 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as folder:
         twin = do_nothing.build(estimator_fmu, Path(folder))
         base = min(fmu(twin, "ekf", u, 0.01)[0] for _ in range(args.repeat))
+        fmus = {"do-nothing twin": twin, "AttitudeEstimator": estimator_fmu,
+                "native": native_fmu}
+        split = {label: np.min([fmu(path, "ekf", u, 0.01, phases=True)[0]
+                                for _ in range(args.repeat)], axis=0)
+                 for label, path in fmus.items()}
     print(f"baseline: do-nothing pythonfmu slave, same I/O: {base * 1e6:.1f} us per step")
     print(f"{'filter':>6}  {'library us':>10}  {'FMU us':>8}  {'overhead us':>11}  "
           f"{'FMU / baseline':>14}  {'instantiate+init s':>18}  {'native FMU us':>13}")
@@ -103,6 +131,10 @@ def main() -> None:
         print(f"{name:>6}  {lib * 1e6:10.1f}  {per_step * 1e6:8.1f}  "
               f"{(per_step - lib) * 1e6:11.1f}  {per_step / base:14.2f}  {setup:18.3f}  "
               f"{native * 1e6:13.1f}")
+    print("\nCDEKF step by phase, us (each call timed on its own, so more than the above):")
+    print(f"{'FMU':>17}  {'set inputs':>10}  {'doStep':>6}  {'get Reals':>9}  {'get status':>10}")
+    for label, phase in split.items():
+        print(f"{label:>17}  {phase[0]:10.2f}  {phase[1]:6.2f}  {phase[2]:9.2f}  {phase[3]:10.2f}")
 
 
 if __name__ == "__main__":
