@@ -111,7 +111,8 @@ def so3_log(R: np.ndarray) -> np.ndarray:
     symmetric = 0.5 * (R + np.swapaxes(R, -1, -2)) - c[..., None, None] * np.eye(3)
     column = np.argmax(np.diagonal(symmetric, axis1=-2, axis2=-1), axis=-1)
     axis = np.take_along_axis(symmetric, column[..., None, None], axis=-1)[..., 0]
-    axis = axis / np.linalg.norm(axis, axis=-1, keepdims=True)
+    norm = np.linalg.norm(axis, axis=-1, keepdims=True)  # 0 only where not near_pi
+    axis = axis / np.where(norm > 0, norm, 1.0)
     axis = np.where((np.sum(axis * s, axis=-1) < 0)[..., None], -axis, axis)
     return np.where(near_pi[..., None], angle[..., None] * axis, phi)
 
