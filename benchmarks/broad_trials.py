@@ -10,13 +10,17 @@ their reported 3 sigma. ``--ablation`` repeats the CDEKF with each supervision
 mechanism off in turn; ``--replay-defaults`` runs with what ``attitude-fmu
 replay FILE`` uses instead (every default but ``cosim.noise.replay_parameters``:
 the field and the vehicle's acceleration from the data, a real gyro's drift);
-``--set NAME=VALUE`` (repeatable) changes one parameter of every run.
+``--set NAME=VALUE`` (repeatable) changes one parameter of every run;
+``--mag-lost-after FRACTION`` takes the magnetometer away (ours and VQF's) after
+that fraction of each trial. The yaw's fraction inside 3 sigma is printed too,
+in brackets.
 """
 
 from __future__ import annotations
 
 import argparse
 import ast
+import dataclasses
 import sys
 from pathlib import Path
 
@@ -51,14 +55,27 @@ def run(params: EstimatorParams, recording, reference: bool = False):
                      recording.acc_valid, recording.mag_valid, reference=reference)
 
 
-def score(params: EstimatorParams, recording) -> tuple[dict[str, float], float]:
-    """BROAD's errors of one run and the fraction of roll/pitch errors inside 3 sigma."""
+def score(params: EstimatorParams, recording) -> tuple[dict[str, float], float, float]:
+    """BROAD's errors of one run and the fractions of roll/pitch and of yaw errors inside
+    3 sigma (the yaw's include the truth's own heading offset: trial 27's 7 deg)."""
     result = run(params, recording)
     errors = broad_errors(result.x[:, :3], recording.quaternion, recording.scored)
     good = recording.scored & np.all(np.isfinite(recording.quaternion), axis=1)
     error = euler_error(result.x[good, :3], quaternion_to_euler(recording.quaternion[good]))
-    inside = float(np.mean(np.abs(error[:, :2]) <= 3.0 * result.std[good][:, :2]))
-    return errors, inside
+    inside = np.abs(error) <= 3.0 * result.std[good][:, :3]
+    return errors, float(np.mean(inside[:, :2])), float(np.mean(inside[:, 2]))
+
+
+def without_magnetometer(recording, after: float):
+    """``recording`` with no magnetometer from the fraction ``after`` of its samples on.
+
+    Those samples are invalid for ours and zero for VQF (which skips a zero field).
+    """
+    cut = int(after * len(recording.time))
+    sensors, valid = recording.sensors.copy(), recording.mag_valid.copy()
+    sensors[cut:, 6:] = 0.0
+    valid[cut:] = False
+    return dataclasses.replace(recording, sensors=sensors, mag_valid=valid)
 
 
 def vqf_euler(recording) -> np.ndarray:
@@ -81,6 +98,8 @@ def main() -> int:
     parser.add_argument("--filters", default="ekf,ukf,enkf")
     parser.add_argument("--ablation", action="store_true")
     parser.add_argument("--replay-defaults", action="store_true")
+    parser.add_argument("--mag-lost-after", type=float, metavar="FRACTION",
+                        help="no magnetometer after this fraction of each trial")
     parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                         help="override one parameter for every run (Python literal)")
     args = parser.parse_args()
@@ -91,6 +110,8 @@ def main() -> int:
         print(f"no BROAD trials in {BROAD}")
         return 2
     recordings = [read(f) for f in files]
+    if args.mag_lost_after is not None:
+        recordings = [without_magnetometer(r, args.mag_lost_after) for r in recordings]
     bases = [{**(replay_parameters(r) if args.replay_defaults else SENSOR), **changed}
              for r in recordings]
     vqf = [vqf_total(r) for r in recordings]
@@ -102,12 +123,14 @@ def main() -> int:
     for label, changes in runs.items():
         totals, ratios = [], []
         for f, recording, v, base in zip(files, recordings, vqf, bases, strict=True):
-            errors, inside = score(EstimatorParams(**{**base, **changes}), recording)
+            errors, inside, heading_inside = score(EstimatorParams(**{**base, **changes}),
+                                                   recording)
             totals.append(errors["total"])
             ratios.append(errors["total"] / v)
             print(f"{label:32s} {f.name[:2]}  total {errors['total']:5.2f}  inclination "
                   f"{errors['inclination']:5.2f}  heading {errors['heading']:5.2f}  x VQF "
-                  f"{ratios[-1]:4.2f}  in 3 sigma {inside:.3f}", flush=True)
+                  f"{ratios[-1]:4.2f}  in 3 sigma {inside:.3f} (yaw {heading_inside:.3f})",
+                  flush=True)
         print(f"{label:32s} mean {np.mean(totals):.2f} deg (VQF {np.mean(vqf):.2f}), worst "
               f"{max(ratios):.2f} x VQF", flush=True)
     return 0

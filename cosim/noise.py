@@ -22,7 +22,8 @@ sensor of ``PROBLEM.md``:
   much it accelerates. On BROAD's hand-held trials it lengthens the
   accelerometer low-pass while the bias is still uncertain (trial 30,
   inclination 2.7 -> 1.7 deg, ``docs/accuracy.md``);
-- ``gyro_bias_drift`` and ``mag_field_error`` of a real sensor, ``REAL_SENSOR``.
+- ``gyro_bias_drift``, ``mag_field_error`` and ``gyro_scale_error`` of a real sensor,
+  ``REAL_SENSOR``.
 """
 
 from __future__ import annotations
@@ -38,7 +39,8 @@ from .recorded import Recording, RecordingError
 FLOOR = {"gyro": 1e-6, "acc": 1e-4, "mag": 1e-3}
 #: m/s^2; a larger accelerometer spread means the device was moving.
 MOVING = 0.5
-REAL_SENSOR = {"gyro_bias_drift": 1e-4, "mag_field_error": math.radians(1.5)}
+REAL_SENSOR = {"gyro_bias_drift": 1e-4, "mag_field_error": math.radians(1.5),
+               "gyro_scale_error": 2e-3}
 """What replay assumes of a real IMU where the FMU's defaults describe the simulated one.
 
 - ``gyro_bias_drift`` (rad/s^2/sqrt(Hz)): ten times the simulated sensor's
@@ -56,6 +58,17 @@ REAL_SENSOR = {"gyro_bias_drift": 1e-4, "mag_field_error": math.radians(1.5)}
   (Not the FMU default: on the simulated aggressive mission, where the
   exact field is the best tilt information left, 1.5 deg costs 0.52 -> 3.4
   deg.)
+- ``gyro_scale_error`` (1): twice the FMU default's 1e-3. MEMS datasheets
+  give sensitivity tolerances near 1 % and cross-axis sensitivities of 1-2 %
+  for parts nobody calibrated. Against BROAD's optical truth
+  (``benchmarks/gyro_scale.py``: 35 ms windows of rotation), the scale
+  errors per axis are 0.04-1.5 %, the axes' non-orthogonality up to 1.7 %,
+  with the truth's own timing errors in the comparison. Without the
+  magnetometer the heading rests on the gyro alone, and 1e-3 was
+  overconfident there: BROAD trial 30 with no field after its first 10 %
+  had 45 % of its yaw errors inside 3 sigma (98 % with 2e-3). More costs
+  accuracy where the gyro must outweigh a disturbed field (trial 30 with
+  its field, 2.1 deg at 2e-3, 2.8 at 3e-3, 3.9 at 5e-3; ``docs/accuracy.md``).
 """
 
 
