@@ -12,8 +12,10 @@ replay FILE`` uses instead (every default but ``cosim.noise.replay_parameters``:
 the field and the vehicle's acceleration from the data, a real gyro's drift);
 ``--set NAME=VALUE`` (repeatable) changes one parameter of every run;
 ``--mag-lost-after FRACTION`` takes the magnetometer away (ours and VQF's) after
-that fraction of each trial. The yaw's fraction inside 3 sigma is printed too,
-in brackets.
+that fraction of each trial, ``--decimate K`` runs at a K-th of the rate and
+``--gyro-offset X,Y,Z`` adds a turn-on bias (rad/s): other sensors than
+BROAD's, from the same trials. The yaw's fraction inside 3 sigma is printed
+too, in brackets.
 """
 
 from __future__ import annotations
@@ -66,6 +68,25 @@ def score(params: EstimatorParams, recording) -> tuple[dict[str, float], float, 
     return errors, float(np.mean(inside[:, :2])), float(np.mean(inside[:, 2]))
 
 
+def decimated(recording, every: int):
+    """``recording`` at ``1 / every`` of its rate: the gyro averaged over each ``every``
+    samples (as a sensor's output filter would), the other samples taken as they are."""
+    n = len(recording.time) // every * every
+    gyro = recording.sensors[:n, :3].reshape(-1, every, 3).mean(axis=1)
+    return dataclasses.replace(
+        recording, time=recording.time[:n:every],
+        sensors=np.hstack([gyro, recording.sensors[:n:every, 3:]]),
+        acc_valid=recording.acc_valid[:n:every], mag_valid=recording.mag_valid[:n:every],
+        quaternion=recording.quaternion[:n:every], scored=recording.scored[:n:every])
+
+
+def with_gyro_offset(recording, offset: np.ndarray):
+    """``recording`` with ``offset`` (rad/s) added to every gyro sample: a turn-on bias."""
+    sensors = recording.sensors.copy()
+    sensors[:, :3] += offset
+    return dataclasses.replace(recording, sensors=sensors)
+
+
 def without_magnetometer(recording, after: float):
     """``recording`` with no magnetometer from the fraction ``after`` of its samples on.
 
@@ -100,6 +121,10 @@ def main() -> int:
     parser.add_argument("--replay-defaults", action="store_true")
     parser.add_argument("--mag-lost-after", type=float, metavar="FRACTION",
                         help="no magnetometer after this fraction of each trial")
+    parser.add_argument("--decimate", type=int, default=1, metavar="K",
+                        help="every K-th sample, the gyro averaged over the K")
+    parser.add_argument("--gyro-offset", metavar="X,Y,Z",
+                        help="rad/s added to every gyro sample")
     parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                         help="override one parameter for every run (Python literal)")
     args = parser.parse_args()
@@ -110,6 +135,11 @@ def main() -> int:
         print(f"no BROAD trials in {BROAD}")
         return 2
     recordings = [read(f) for f in files]
+    if args.decimate > 1:
+        recordings = [decimated(r, args.decimate) for r in recordings]
+    if args.gyro_offset is not None:
+        offset = np.array([float(v) for v in args.gyro_offset.split(",")])
+        recordings = [with_gyro_offset(r, offset) for r in recordings]
     if args.mag_lost_after is not None:
         recordings = [without_magnetometer(r, args.mag_lost_after) for r in recordings]
     bases = [{**(replay_parameters(r) if args.replay_defaults else SENSOR), **changed}
