@@ -64,6 +64,7 @@ import multiprocessing
 import shutil
 import sys
 import tempfile
+import textwrap
 import time as clock
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
@@ -290,7 +291,8 @@ def _plot(table: list[dict], path: Path) -> None:
         errors = [0.0 if not np.isfinite(e) else e for e in errors]
         ax.bar(x + (k - (len(METHODS) - 1) / 2) * width, heights, width, yerr=errors,
                label=method, capsize=2)
-    ax.set_xticks(x, [d.replace(".hdf5", "").replace("_", " ") for d in datasets], fontsize=8)
+    labels = [textwrap.fill(d.replace(".hdf5", "").replace("_", " "), 18) for d in datasets]
+    ax.set_xticks(x, labels, fontsize=8)
     ax.set_ylabel("total attitude RMSE (deg)")
     ax.set_yscale("log")
     ax.set_title("Attitude RMSE per method (mean over runs; bars: sd over runs)")
