@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import functools
 import hashlib
-import operator
 import traceback
 import uuid
 from pathlib import Path
@@ -218,13 +217,9 @@ class DocumentedSlave(Fmi2Slave):
                 slave.io[run] = values  # ValueError unless len(values) == len(names)
 
             return read, write
-        get = operator.attrgetter(*names) if names else (lambda slave: ())
-        if len(names) == 1:
-            def read(slave: DocumentedSlave) -> list[Any]:
-                return [cast(get(slave))]
-        else:
-            def read(slave: DocumentedSlave) -> list[Any]:
-                return [cast(value) for value in get(slave)]
+
+        def read(slave: DocumentedSlave) -> list[Any]:  # attribute by attribute
+            return [cast(getattr(slave, name)) for name in names]
 
         def write(slave: DocumentedSlave, values: list[Any]) -> None:
             for name, value in zip(names, values, strict=True):

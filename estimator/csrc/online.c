@@ -765,8 +765,8 @@ void est_estimator_output_values(const EstEstimator *estimator, double values[14
 /* Estimator.step_io */
 int est_estimator_step_io(EstEstimator *estimator, double io[EST_IO_SIZE])
 {
-    int code = est_estimator_step(estimator, io, io + 3, io + 6, io[EST_IO_DT], io[9] != 0.0,
-                                  io[10] != 0.0);
+    int code = est_estimator_step(estimator, io, io + 3, io + 6, io[EST_IO_DT],
+                                  io[EST_IO_ACC_VALID] != 0.0, io[EST_IO_MAG_VALID] != 0.0);
     if (code == EST_OK) {
         est_estimator_output_values(estimator, io + EST_IO_OUTPUTS);
     }

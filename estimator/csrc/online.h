@@ -170,10 +170,12 @@ void est_estimator_output_values(const EstEstimator *estimator, double values[14
 /*
  * The FMU's doStep on one buffer of doubles (Estimator.step_io): the FMU's
  * inputs and outputs at their value references (estimator/variables.py IO_NAMES),
- * then dt. io[0..8] gyro, acc, mag; io[9], io[10] acc_valid, mag_valid (nonzero:
- * valid); io[EST_IO_DT] dt (s). est_estimator_step on them, then, when it
+ * then dt. io[0..8] gyro, acc, mag; io[EST_IO_ACC_VALID], io[EST_IO_MAG_VALID]
+ * (nonzero: valid); io[EST_IO_DT] dt (s). est_estimator_step on them, then, when it
  * succeeded, est_estimator_output_values into io[11..24]. Returns its code.
  */
+#define EST_IO_ACC_VALID 9
+#define EST_IO_MAG_VALID 10
 #define EST_IO_OUTPUTS 11
 #define EST_IO_DT 25
 #define EST_IO_SIZE 26
